@@ -1,0 +1,154 @@
+"""Trained agents as policies like any other: ``agents.load(name_or_path).predict(obs)``.
+
+An *agent bundle* is a directory with ``model.zip`` (the SB3 model) and ``agent.json``: the
+algorithm, the env id and options it was trained on, the observation normalisation (the
+``VecNormalize`` statistics as plain numbers, so no pickle is needed to use it), the command that
+reproduces it and its evaluation. ``train.py`` writes one at ``<run>/agent/``; the shipped agents
+live in ``agents/pretrained/<name>/``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["PRETRAINED_DIR", "LoadedAgent", "available", "export_agent", "load"]
+
+PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
+
+
+class LoadedAgent:
+    """A trained SB3 model behind SB3's ``predict``, with its observation normalisation.
+
+    ``predict`` defaults to ``deterministic=True`` (an agent loaded to be evaluated); observations
+    are normalised exactly as ``VecNormalize`` did during training.
+    """
+
+    def __init__(self, model: Any, meta: dict[str, Any], path: Path) -> None:
+        self.model = model
+        self.meta = meta
+        self.path = path
+        self.name = str(meta.get("name", path.name))
+        self.algo = str(meta["algo"])
+        self.env_id = str(meta["env_id"])
+        self.env_kwargs: dict[str, Any] = dict(meta.get("env_kwargs", {}))
+        norm = meta.get("obs_normalization")
+        if norm is not None:
+            self._mean = np.asarray(norm["mean"], dtype=np.float64)
+            self._std = np.sqrt(np.asarray(norm["var"], dtype=np.float64) + float(norm["epsilon"]))
+            self._clip = float(norm["clip_obs"])
+        else:
+            self._mean = None
+        self.observation_space = model.observation_space
+        self.action_space = model.action_space
+
+    def normalize(self, observation: np.ndarray) -> np.ndarray:
+        obs = np.asarray(observation, dtype=np.float64)
+        if self._mean is None:
+            return obs.astype(np.float32)
+        return np.clip((obs - self._mean) / self._std, -self._clip, self._clip).astype(np.float32)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(observation)
+        if obs.shape[-1:] != self.observation_space.shape:
+            raise ValueError(
+                f"agent {self.name!r} takes observations of shape {self.observation_space.shape} "
+                f"(trained on {self.env_id} with {self.env_kwargs}), got {obs.shape}"
+            )
+        action, state = self.model.predict(
+            self.normalize(obs), state=state, episode_start=episode_start,
+            deterministic=deterministic,
+        )  # fmt: skip
+        return action, state
+
+    def __repr__(self) -> str:
+        return f"LoadedAgent({self.name!r}, {self.algo}, {self.env_id}, {self.env_kwargs})"
+
+
+def available() -> list[str]:
+    """Names of the shipped agents (``agents/pretrained/<name>/``)."""
+    if not PRETRAINED_DIR.is_dir():
+        return []
+    return sorted(
+        p.name for p in PRETRAINED_DIR.iterdir() if (p / "agent.json").is_file()
+    )  # fmt: skip
+
+
+def _bundle_dir(name_or_path: str | os.PathLike[str]) -> Path:
+    text = os.fspath(name_or_path)
+    shipped = PRETRAINED_DIR / text
+    if "/" not in text and (shipped / "agent.json").is_file():
+        return shipped
+    path = Path(text)
+    if path.is_file() and path.suffix == ".zip":
+        path = path.parent
+    if path.is_dir() and (path / "agent.json").is_file():
+        return path
+    if path.is_dir() and (path / "agent" / "agent.json").is_file():  # a train.py run directory
+        return path / "agent"
+    raise ValueError(
+        f"no agent {text!r}: give a shipped name ({', '.join(available()) or 'none shipped'}), "
+        "an agent directory with agent.json and model.zip, or a train.py run directory"
+    )
+
+
+def load(name_or_path: str | os.PathLike[str], device: str = "cpu") -> LoadedAgent:
+    """Load a shipped agent by name, an agent bundle directory or a train.py run directory."""
+    from .algos import algo_class
+
+    path = _bundle_dir(name_or_path)
+    try:
+        meta = json.loads((path / "agent.json").read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path / 'agent.json'} is not valid JSON ({exc})") from None
+    for key in ("algo", "env_id"):
+        if key not in meta:
+            raise ValueError(f"{path / 'agent.json'} lacks {key!r}")
+    cls = algo_class(meta["algo"])
+    model_file = path / "model.zip"
+    if not model_file.is_file():
+        raise ValueError(f"agent {path} has no model.zip")
+    try:
+        model = cls.load(model_file, device=device)
+    except Exception as exc:  # SB3 raises many kinds on a damaged zip
+        raise ValueError(f"cannot load {model_file}: {type(exc).__name__}: {exc}") from exc
+    return LoadedAgent(model, meta, path)
+
+
+def normalization_stats(vecnormalize: Any | None) -> dict[str, Any] | None:
+    """``VecNormalize``'s observation statistics as JSON-ready numbers."""
+    if vecnormalize is None or not getattr(vecnormalize, "norm_obs", False):
+        return None
+    rms = vecnormalize.obs_rms
+    return {
+        "mean": np.asarray(rms.mean).tolist(),
+        "var": np.asarray(rms.var).tolist(),
+        "epsilon": float(vecnormalize.epsilon),
+        "clip_obs": float(vecnormalize.clip_obs),
+    }
+
+
+def export_agent(
+    out_dir: str | Path, model: Any, vecnormalize: Any | None, meta: dict[str, Any]
+) -> Path:
+    """Write an agent bundle (``model.zip`` + ``agent.json``) atomically."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    tmp_zip = out / f".model.tmp-{os.getpid()}.zip"
+    model.save(tmp_zip, exclude=["replay_buffer", "rollout_buffer"])
+    os.replace(tmp_zip, out / "model.zip")
+    full = {**meta, "obs_normalization": normalization_stats(vecnormalize)}
+    tmp_json = out / f".agent.tmp-{os.getpid()}.json"
+    tmp_json.write_text(json.dumps(full, indent=1, default=str) + "\n")
+    os.replace(tmp_json, out / "agent.json")
+    return out

@@ -1,0 +1,248 @@
+"""Training benchmark: the env's share of SB3's wall time, and trained agents against the NMPC.
+
+1. **Env share** (``--share``): SB3 PPO and SAC train on the native vector env for a fixed number
+   of steps while a wrapper times every ``reset``/``step_wait``; prints env-steps/s of training,
+   the env's own steps/s, and its share of the wall time (target < 5 %).
+2. **Agents vs NMPC** (``--compare``): the shipped tracking agents (or ``--agent PATH...``), the
+   NMPC and the PID on the paper's square and hourglass, in calm water with the paper model and
+   under the turbulent sea with the realistic plant, over ``--seeds`` seeds each (start-pose
+   noise and sea draws differ per seed); MAE of the position error over t in [10, 100] s, as in
+   ``benchmarks/bench_nmpc.py``. Target: within 1.5x of the NMPC in calm water, below it in the
+   turbulent sea.
+3. **Training curves** (``--curves``): each agent's evaluation history from its ``agent.json``
+   (held-out seeds during training) with the time to reach the turbulent-sea target, as a PNG.
+
+Run: ``python benchmarks/bench_training.py [--share] [--compare] [--curves] [--out DIR]``
+(all three by default). Figures are measured, never stored.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import transboat_gym  # noqa: F401 - registers the ids
+
+ID = "TransBoat/Tracking-v0"
+TRAJECTORIES = ("square", "hourglass")
+SEAS = {
+    "calm/paper": {},
+    "turbulent/realistic": {"sea_state": "turbulent", "fidelity": "realistic"},
+}
+
+
+# ---------------------------------------------------------------------------------- env share
+def env_share(algo: str, steps: int, n_envs: int) -> dict[str, float]:
+    import torch
+    from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
+
+    from agents.algos import algo_class
+    from agents.config import load_config
+    from transboat_gym.envs.sb3 import make_sb3_vec_env
+
+    torch.set_num_threads(1)
+
+    class Timed(VecEnvWrapper):
+        def __init__(self, venv) -> None:
+            super().__init__(venv)
+            self.seconds = 0.0
+            self.steps = 0
+
+        def reset(self):
+            t0 = time.perf_counter()
+            out = self.venv.reset()
+            self.seconds += time.perf_counter() - t0
+            return out
+
+        def step_async(self, actions) -> None:
+            self._t0 = time.perf_counter()
+            self.venv.step_async(actions)
+
+        def step_wait(self):
+            out = self.venv.step_wait()
+            self.seconds += time.perf_counter() - self._t0
+            self.steps += self.num_envs
+            return out
+
+    cls = algo_class(algo)
+    cfg = load_config(ID, algo, cls)
+    hyper = dict(cfg.hyperparams)
+    if algo == "sac":
+        hyper["learning_starts"] = min(hyper.get("learning_starts", 100), steps // 4)
+    timed = Timed(make_sb3_vec_env(ID, num_envs=n_envs, **cfg.env_kwargs))
+    venv = VecMonitor(timed)
+    model = cls(cfg.policy, venv, seed=0, device="cpu", **hyper)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=steps)
+    wall = time.perf_counter() - t0
+    return {
+        "algo": algo,
+        "steps": timed.steps,
+        "wall_s": wall,
+        "train_steps_per_s": timed.steps / wall,
+        "env_s": timed.seconds,
+        "env_steps_per_s": timed.steps / max(timed.seconds, 1e-12),
+        "env_share": timed.seconds / wall,
+    }
+
+
+# ---------------------------------------------------------------------------------- comparison
+def closed_loop_mae(env, policy, seed: int, steps: int = 1000) -> dict[str, float]:
+    """MAE of the position error over t in [10 s, end] (as bench_nmpc), and the effort."""
+    dt = env.unwrapped.core.dt
+    obs, _ = env.reset(seed=seed)
+    state, err, effort = None, [], 0.0
+    episode_start = np.ones(1, dtype=bool)
+    for _ in range(steps):
+        action, state = policy.predict(obs, state, episode_start, deterministic=True)
+        episode_start = np.zeros(1, dtype=bool)
+        obs, _, term, trunc, info = env.step(action)
+        err.append(info["position_error_m"])
+        effort += float(np.dot(info["thrust_n"], info["thrust_n"])) * dt
+        if term or trunc:
+            break
+    err = np.asarray(err)
+    skip = min(round(10.0 / dt), len(err) - 1)
+    return {"mae": float(err[skip:].mean()), "effort": effort, "wall_hit": bool(term)}
+
+
+def controllers(agent_paths: list[str]) -> dict[str, tuple]:
+    """name -> (factory(env) -> policy, the form it runs on or None for both)."""
+    import agents
+    from baselines import NMPC, PID
+
+    out: dict[str, tuple] = {
+        "NMPC": (lambda env: NMPC(env, on_failure="apply"), None),
+        "PID": (lambda env: PID(env), None),
+    }
+    names = agent_paths or [n for n in agents.available() if "tracking" in n]
+    for name in names:
+        agent = agents.load(name)
+        out[agent.name] = ((lambda env, a=agent: a), agent.env_kwargs.get("form", "contracted"))
+    return out
+
+
+def compare(agent_paths: list[str], seeds: int, steps: int) -> dict:
+    ctrl = controllers(agent_paths)
+    rows = {}
+    forms = sorted({f for _, f in ctrl.values() if f is not None}) or ["contracted"]
+    print(f"\n## Tracking MAE [mm] over {seeds} seeds (t >= 10 s), paper square and hourglass")
+    head = " ".join(f"{n:>24}" for n in ctrl)
+    print(f"{'sea/plant':<20} {'form':<11} {'trajectory':<10} {head}")
+    for sea, sea_kw in SEAS.items():
+        for form in forms:
+            for traj in TRAJECTORIES:
+                cells = []
+                for name, (factory, only) in ctrl.items():
+                    if only is not None and only != form:
+                        cells.append(f"{'-':>24}")
+                        continue
+                    env = gym.make(ID, trajectory=traj, form=form, **sea_kw)
+                    policy = factory(env)
+                    res = [closed_loop_mae(env, policy, 100 + s, steps) for s in range(seeds)]
+                    maes = np.array([r["mae"] for r in res])
+                    rows[sea, form, traj, name] = {
+                        "mae_mm": 1e3 * maes,
+                        "effort": np.array([r["effort"] for r in res]),
+                        "wall_hits": sum(r["wall_hit"] for r in res),
+                    }
+                    cells.append(f"{1e3 * maes.mean():11.2f} +- {1e3 * maes.std():8.2f}")
+                print(f"{sea:<20} {form:<11} {traj:<10} " + " ".join(cells))
+    verdicts(rows, ctrl)
+    return rows
+
+
+def verdicts(rows: dict, ctrl: dict) -> None:
+    print("\nTargets (agent MAE / NMPC MAE, mean over seeds):")
+    for (sea, form, traj, name), r in sorted(rows.items()):
+        if name in ("NMPC", "PID"):
+            continue
+        ref = rows.get((sea, form, traj, "NMPC"))
+        if ref is None:
+            continue
+        ratio = r["mae_mm"].mean() / ref["mae_mm"].mean()
+        goal = "<= 1.5" if sea.startswith("calm") else "< 1.0"
+        ok = ratio <= 1.5 if sea.startswith("calm") else ratio < 1.0
+        print(
+            f"  {name:<28} {sea:<20} {form:<11} {traj:<10} ratio {ratio:8.2f} (target {goal}): "
+            f"{'met' if ok else 'NOT met'}"
+        )
+
+
+# ---------------------------------------------------------------------------------- curves
+def curves(agent_paths: list[str], out: Path) -> None:
+    import agents
+
+    names = agent_paths or agents.available()
+    if not names:
+        print("no agents to plot")
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    print("\n## Training curves (evaluation on held-out seeds during training)")
+    for name in names:
+        agent = agents.load(name)
+        ev = agent.meta.get("evaluation", {})
+        if not ev:
+            continue
+        t = np.asarray(ev["timesteps"])
+        wall = float(agent.meta.get("train_wall_s", np.nan))
+        label = f"{agent.name} ({wall / 60:.1f} min)"
+        y = np.asarray(ev.get("mean_position_error_m", ev["mean_reward"]))
+        ax.plot(t, y, marker="o", label=label)
+        print(
+            f"  {agent.name}: {len(t)} evaluations to {t[-1]} steps in {wall:.0f} s, "
+            f"last {y[-1]:.4f}"
+        )
+    key = "mean position error [m]" if "mean_position_error_m" in ev else "mean episode reward"
+    ax.set_xlabel("env steps")
+    ax.set_ylabel(key)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / f".training_curves.{os.getpid()}.png"
+    fig.savefig(tmp, dpi=120, bbox_inches="tight", format="png")
+    os.replace(tmp, out / "training_curves.png")
+    print(f"  wrote {out / 'training_curves.png'}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--share", action="store_true")
+    ap.add_argument("--compare", action="store_true")
+    ap.add_argument("--curves", action="store_true")
+    ap.add_argument("--agent", nargs="*", default=[], help="agent dirs/names (default: shipped)")
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--steps", type=int, default=1000, help="steps per tracking run")
+    ap.add_argument("--share-steps", type=int, default=20_000)
+    ap.add_argument("--out", default="runs/bench_training")
+    args = ap.parse_args()
+    everything = not (args.share or args.compare or args.curves)
+    if args.share or everything:
+        print("## Env share of SB3 training wall time (native vector env, 1 torch thread)")
+        for algo, n in (("ppo", 32), ("sac", 8)):
+            r = env_share(algo, args.share_steps, n)
+            print(
+                f"  {algo.upper():<4} n_envs {n:>3}: {r['train_steps_per_s']:8.0f} env-steps/s "
+                f"training, env alone {r['env_steps_per_s'] / 1e3:8.1f} k steps/s, env share "
+                f"{100 * r['env_share']:5.2f} % (target < 5 %)"
+            )
+    if args.compare or everything:
+        compare(args.agent, args.seeds, args.steps)
+    if args.curves or everything:
+        curves(args.agent, Path(args.out))
+    print(json.dumps({"done": True}))
+
+
+if __name__ == "__main__":
+    main()
