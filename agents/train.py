@@ -136,16 +136,20 @@ def _callbacks(run: Path, cfg: TrainConfig, eval_env, state: dict[str, Any], arg
             super().__init__(*a, **kw)
             self.task_history: list[dict[str, float]] = []
             self._errors: list[float] = []
+            self._docked: list[bool] = []
 
         def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]):
             super()._log_success_callback(locals_, globals_)
-            err = locals_["info"].get("position_error_m")
+            info = locals_["info"]
+            err = info.get("position_error_m")
             if err is not None:
                 self._errors.append(float(err))
+            if locals_["done"] and "docked" in info:
+                self._docked.append(bool(info["docked"]))
 
         def _on_step(self) -> bool:
             due = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
-            self._errors = []
+            self._errors, self._docked = [], []
             go_on = super()._on_step()
             if due:
                 row = {
@@ -155,6 +159,8 @@ def _callbacks(run: Path, cfg: TrainConfig, eval_env, state: dict[str, Any], arg
                 }
                 if self._errors:
                     row["mean_position_error_m"] = float(np.mean(self._errors))
+                if self._docked:
+                    row["success_rate"] = float(np.mean(self._docked))
                 self.task_history.append(row)
                 _write_text(metrics_file, json.dumps(self.task_history, indent=1))
             return go_on
@@ -403,8 +409,9 @@ def _eval_summary(eval_cb) -> dict[str, Any]:
         "mean_reward": [round(r["mean_reward"], 3) for r in rows],
         "best_mean_reward": round(max(r["mean_reward"] for r in rows), 3),
     }
-    if all("mean_position_error_m" in r for r in rows):
-        out["mean_position_error_m"] = [round(r["mean_position_error_m"], 5) for r in rows]
+    for key in ("mean_position_error_m", "success_rate"):
+        if all(key in r for r in rows):
+            out[key] = [round(r[key], 5) for r in rows]
     return out
 
 

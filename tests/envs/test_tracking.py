@@ -266,3 +266,14 @@ def test_realistic_fidelity_observes_through_the_sensor():
     true_u = info["q"][3]
     assert obs[4] != np.float32(true_u)  # measured surge speed carries the sensor's noise
     assert abs(obs[4] - true_u) < 0.1
+
+
+def test_reward_weights_from_a_mapping_as_a_config_writes_them():
+    env = gym.make(ID, reward_weights={"effort": 0.0, "smoothness": 0.0})
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.ones(4, dtype=np.float32))
+    assert info["reward_terms"]["effort"] == 0.0 and info["reward_terms"]["smoothness"] == 0.0
+    with pytest.raises(ValueError, match=r"unknown reward_weights key 'speed'.*position"):
+        gym.make(ID, reward_weights={"speed": 1.0})
+    with pytest.raises(ValueError, match="reward_weights must be"):
+        gym.make(ID, reward_weights=[1.0])

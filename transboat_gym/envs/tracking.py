@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import reject_unknown
 from ..dynamics import mechanism
 from ..render.scene import Scene
 from ..tasks import references as refs
@@ -27,6 +28,22 @@ _OPTIONS = (
     "trajectory", "form", "sea_state", "fidelity", "dt", "params", "randomize", "speed_mps",
     "reset_noise_m", "reward_weights",
 )  # fmt: skip
+
+
+def _weights(value: Any) -> task.TrackingWeights:
+    """``reward_weights`` as given: ``None`` (defaults), a ``TrackingWeights`` or a mapping of
+    some of its fields (as a YAML config writes it)."""
+    if value is None:
+        return task.TrackingWeights()
+    if isinstance(value, task.TrackingWeights):
+        return value
+    if isinstance(value, dict):
+        fields = tuple(task.TrackingWeights.__dataclass_fields__)
+        reject_unknown(value, fields, "reward_weights key")
+        return task.TrackingWeights(**{k: float(v) for k, v in value.items()})
+    raise ValueError(
+        f"reward_weights must be a TrackingWeights or a mapping of its fields, got {value!r}"
+    )
 
 
 class TrackingCore(BoatBatch):
@@ -50,7 +67,7 @@ class TrackingCore(BoatBatch):
         self.reset_noise = float(reset_noise_m)
         if not (np.isfinite(self.reset_noise) and self.reset_noise >= 0):
             raise ValueError(f"reset_noise_m must be >= 0 m, got {reset_noise_m!r}")
-        self.weights = reward_weights or task.TrackingWeights()
+        self.weights = _weights(reward_weights)
         self._w = self.weights.as_array()
         self.n_obs = len(task.TRACKING_OBS) + self.n_act
 
