@@ -40,8 +40,9 @@ CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 #: Keys of a Zoo entry that configure the run rather than the algorithm.
 ZOO_KEYS = (
     "n_envs", "n_timesteps", "policy", "normalize", "normalize_kwargs", "env_kwargs",
-    "eval_env_kwargs", "vec_env", "max_episode_steps",
+    "eval_env_kwargs", "vec_env", "max_episode_steps", "frame_stack", "noise_type", "noise_std",
 )  # fmt: skip
+NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
 
 # Names allowed inside a policy_kwargs string; resolved lazily to torch classes.
 _TORCH_NAMES = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU")
@@ -60,6 +61,9 @@ class TrainConfig:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     eval_env_kwargs: dict[str, Any] = field(default_factory=dict)
     vec_env: str = "native"
+    frame_stack: int = 1
+    noise_type: str | None = None
+    noise_std: float = 0.1
     hyperparams: dict[str, Any] = field(default_factory=dict)
     source: str = ""
 
@@ -71,6 +75,11 @@ class TrainConfig:
             "policy": self.policy,
             "vec_env": self.vec_env,
         }
+        if self.frame_stack > 1:
+            out["frame_stack"] = self.frame_stack
+        if self.noise_type is not None:
+            out["noise_type"] = self.noise_type
+            out["noise_std"] = self.noise_std
         if self.normalize is not None:
             out["normalize"] = dict(self.normalize)
         if self.env_kwargs:
@@ -156,7 +165,13 @@ def parse_overrides(items: list[str] | None, what: str) -> dict[str, Any]:
 
 
 def _schedule(value: Any, key: str) -> Any:
-    """``lin_3e-4`` -> a linear schedule from 3e-4 to 0, as in the Zoo."""
+    """``lin_3e-4`` -> a linear schedule from 3e-4 to 0, as in the Zoo; ``"1e-3"`` (a float
+    PyYAML reads as a string, lacking a dot) -> ``0.001``."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            pass
     if isinstance(value, str) and value.startswith("lin_"):
         try:
             start = float(value[4:])
@@ -237,8 +252,15 @@ def load_config(
         raise ValueError(f"vec_env must be native, subproc or dummy, got {vec_env!r}")
     n_envs = int(zoo.get("n_envs", 8))
     n_timesteps = int(float(zoo.get("n_timesteps", 100_000)))
-    if n_envs < 1 or n_timesteps < 1:
-        raise ValueError(f"n_envs and n_timesteps must be >= 1, got {n_envs}, {n_timesteps}")
+    noise_type = zoo.get("noise_type")
+    if noise_type is not None and noise_type not in NOISE_TYPES:
+        raise ValueError(f"noise_type must be one of {', '.join(NOISE_TYPES)}, got {noise_type!r}")
+    frame_stack = int(zoo.get("frame_stack", 1))
+    if n_envs < 1 or n_timesteps < 1 or frame_stack < 1:
+        raise ValueError(
+            f"n_envs, n_timesteps and frame_stack must be >= 1, got {n_envs}, {n_timesteps}, "
+            f"{frame_stack}"
+        )
     if "max_episode_steps" in zoo:
         env_kwargs.setdefault("max_episode_steps", int(zoo["max_episode_steps"]))
     return TrainConfig(
@@ -251,6 +273,9 @@ def load_config(
         env_kwargs=env_kwargs,
         eval_env_kwargs=dict(zoo.get("eval_env_kwargs") or {}),
         vec_env=vec_env,
+        frame_stack=frame_stack,
+        noise_type=noise_type,
+        noise_std=float(zoo.get("noise_std", 0.1)),
         hyperparams=hyper,
         source=str(path),
     )

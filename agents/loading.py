@@ -25,7 +25,10 @@ class LoadedAgent:
     """A trained SB3 model behind SB3's ``predict``, with its observation normalisation.
 
     ``predict`` defaults to ``deterministic=True`` (an agent loaded to be evaluated); observations
-    are normalised exactly as ``VecNormalize`` did during training.
+    are normalised exactly as ``VecNormalize`` did during training. An agent trained with
+    ``frame_stack = k`` keeps its last ``k`` observations in the ``state`` that ``predict``
+    returns (zeros at an ``episode_start``, as ``VecFrameStack`` does) and normalises the stack,
+    so pass the state back on the next call, as ``evaluate_policy`` does.
     """
 
     def __init__(self, model: Any, meta: dict[str, Any], path: Path) -> None:
@@ -43,8 +46,10 @@ class LoadedAgent:
             self._clip = float(norm["clip_obs"])
         else:
             self._mean = None
+        self.frame_stack = int(meta.get("frame_stack", 1))
         self.observation_space = model.observation_space
         self.action_space = model.action_space
+        self.obs_dim = self.observation_space.shape[-1] // self.frame_stack
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         obs = np.asarray(observation, dtype=np.float64)
@@ -60,16 +65,29 @@ class LoadedAgent:
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
         obs = np.asarray(observation)
-        if obs.shape[-1:] != self.observation_space.shape:
+        if obs.shape[-1:] != (self.obs_dim,):
             raise ValueError(
-                f"agent {self.name!r} takes observations of shape {self.observation_space.shape} "
+                f"agent {self.name!r} takes observations of shape ({self.obs_dim},) "
                 f"(trained on {self.env_id} with {self.env_kwargs}), got {obs.shape}"
             )
-        action, state = self.model.predict(
-            self.normalize(obs), state=state, episode_start=episode_start,
-            deterministic=deterministic,
-        )  # fmt: skip
-        return action, state
+        x = obs.astype(np.float32)
+        if self.frame_stack > 1:
+            x, state = self._stack(x, state, episode_start)
+        action, _ = self.model.predict(self.normalize(x), deterministic=deterministic)
+        return action, (state if self.frame_stack > 1 else None)
+
+    def _stack(self, x: np.ndarray, state: Any, episode_start: Any) -> tuple[np.ndarray, Any]:
+        single = x.ndim == 1
+        xb = x[None] if single else x
+        n, d = xb.shape[0], self.obs_dim
+        if state is None:
+            stack = np.zeros((n, d * self.frame_stack), dtype=np.float32)
+        else:
+            stack = np.array(state, dtype=np.float32).reshape(n, d * self.frame_stack)
+        if episode_start is not None:
+            stack[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
+        stack = np.concatenate([stack[:, d:], xb], axis=1)
+        return (stack[0] if single else stack), stack
 
     def __repr__(self) -> str:
         return f"LoadedAgent({self.name!r}, {self.algo}, {self.env_id}, {self.env_kwargs})"

@@ -103,6 +103,20 @@ def make_training_env(cfg: TrainConfig, seed: int):
 
 
 def _normalized(venv, cfg: TrainConfig, training: bool, path: Path | None = None):
+    """``VecFrameStack`` (if ``frame_stack > 1``) under ``VecNormalize`` (if configured).
+
+    Stacking below the normalisation (unlike the Zoo, which stacks above it) is what SB3's
+    off-policy algorithms need: they store ``VecNormalize``'s original observations in the
+    replay buffer, which must have the policy's (stacked) shape.
+    """
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    if cfg.frame_stack > 1:
+        venv = VecFrameStack(venv, cfg.frame_stack)
+    return _normalize_only(venv, cfg, training, path)
+
+
+def _normalize_only(venv, cfg: TrainConfig, training: bool, path: Path | None):
     from stable_baselines3.common.vec_env import VecNormalize
 
     if cfg.normalize is None:
@@ -342,10 +356,12 @@ def train(
     else:
         venv = _normalized(venv, cfg, True)
         eval_env = _normalized(eval_env, cfg, False)
+        hyper = dict(cfg.hyperparams)
+        if cfg.noise_type is not None:
+            hyper["action_noise"] = _action_noise(cfg, venv.action_space.shape[0])
         model = cls(
-            cfg.policy, venv, seed=seed, device=device, tensorboard_log=tb, verbose=0,
-            **cfg.hyperparams,
-        )  # fmt: skip
+            cfg.policy, venv, seed=seed, device=device, tensorboard_log=tb, verbose=0, **hyper
+        )
 
     callbacks, save, eval_cb = _callbacks(run, cfg, eval_env, state, args)
     remaining = cfg.n_timesteps - int(model.num_timesteps)
@@ -391,12 +407,23 @@ def train(
         "train_wall_s": round(wall + float(state.get("train_wall_s", 0.0)), 1),
         "command": command or "",
         "config": _plain(cfg.as_zoo_entry()),
+        "frame_stack": cfg.frame_stack,
         "evaluation": evals,
     }
     export_agent(run / "agent", model, model.get_vec_normalize_env(), meta)
     venv.close()
     eval_env.close()
     return {"run": str(run), **meta}
+
+
+def _action_noise(cfg: TrainConfig, n_actions: int):
+    """The Zoo's ``noise_type`` / ``noise_std`` as an SB3 action noise (TD3, SAC)."""
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    mean, sigma = np.zeros(n_actions), cfg.noise_std * np.ones(n_actions)
+    if cfg.noise_type == "normal":
+        return NormalActionNoise(mean, sigma)
+    return OrnsteinUhlenbeckActionNoise(mean, sigma)
 
 
 def _eval_summary(eval_cb) -> dict[str, Any]:

@@ -6,6 +6,8 @@ TransBoat/Tracking-v0:
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   env_kwargs: {trajectory: random, form: contracted}
   eval_env_kwargs: {trajectory: square}
+  noise_type: normal
+  noise_std: 0.1
   learning_rate: 1e-3
   buffer_size: 300000
   batch_size: 256
@@ -21,6 +23,8 @@ TransBoat/Docking-v0:
   policy: MlpPolicy
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   env_kwargs: {form: contracted}
+  noise_type: normal
+  noise_std: 0.1
   learning_rate: 1e-3
   buffer_size: 300000
   batch_size: 256
@@ -36,6 +40,8 @@ TransBoat/Bridge-v0:
   policy: MlpPolicy
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   env_kwargs: {form: free, n_blocks: 2}
+  noise_type: normal
+  noise_std: 0.1
   learning_rate: 1e-3
   buffer_size: 500000
   batch_size: 256

@@ -82,3 +82,20 @@ def test_overrides_and_linear_schedules(tmp_path):
 
 def over_hp(over):
     return {k: v for k, v in over.items() if k != "form"}
+
+
+def test_exponent_floats_without_a_dot_are_numbers(tmp_path):
+    f = tmp_path / "c.yml"
+    f.write_text("TransBoat/Tracking-v0:\n  learning_rate: 1e-3\n  ent_coef: auto\n")
+    cfg = load_config("TransBoat/Tracking-v0", "sac", algo_class("sac"), f)
+    assert cfg.hyperparams == {"learning_rate": 0.001, "ent_coef": "auto"}
+
+
+def test_action_noise_keys(tmp_path):
+    f = tmp_path / "c.yml"
+    f.write_text("TransBoat/Tracking-v0:\n  noise_type: normal\n  noise_std: 0.2\n")
+    cfg = load_config("TransBoat/Tracking-v0", "td3", algo_class("td3"), f)
+    assert (cfg.noise_type, cfg.noise_std) == ("normal", 0.2) and cfg.hyperparams == {}
+    f.write_text("TransBoat/Tracking-v0:\n  noise_type: pink\n")
+    with pytest.raises(ValueError, match="noise_type must be one of normal, ornstein-uhlenbeck"):
+        load_config("TransBoat/Tracking-v0", "td3", algo_class("td3"), f)

@@ -195,3 +195,35 @@ def test_short_training_beats_a_random_policy(tmp_path):
     trained_err = mean_error(lambda o: agent.predict(o)[0])
     print(f"mean tracking error: trained {trained_err:.3f} m, random {random_err:.3f} m")
     assert trained_err < 0.5 * random_err, (trained_err, random_err)
+
+
+def test_frame_stacked_agent_acts_as_the_trained_chain(tmp_path):
+    """frame_stack: the loaded agent's own stack == VecFrameStack + VecNormalize, through resets."""
+    from agents.algos import algo_class
+    from agents.config import load_config
+    from agents.train import _normalized, make_training_env
+
+    result = train(
+        TRACK, "sac", seed=4, timesteps=400, out=tmp_path, n_envs=2,
+        hyperparams={"learning_starts": 100, "buffer_size": 5000, "frame_stack": 3},
+        env_kwargs={"max_episode_steps": 30}, checkpoint_freq=10**9, **FAST,
+    )  # fmt: skip
+    run = Path(result["run"])
+    agent = agents.load(run)
+    assert agent.frame_stack == 3 and agent.obs_dim * 3 == agent.observation_space.shape[0]
+    cfg = load_config(TRACK, "sac", algo_class("sac"), run / "config.yml")
+    ckpt = latest_checkpoint(run / "checkpoints")
+    chain = _normalized(make_training_env(cfg, 77), cfg, False, ckpt / "vecnormalize.pkl")
+    d = agent.obs_dim
+    stacked = chain.reset()
+    raw = chain.get_original_obs()[:, -d:]
+    state, starts = None, np.ones(2, dtype=bool)
+    for _ in range(70):  # crosses two episode ends (30 steps each)
+        expected, _ = agent.model.predict(stacked, deterministic=True)
+        action, state = agent.predict(raw, state, starts)
+        np.testing.assert_allclose(action, expected, rtol=1e-5, atol=1e-6)
+        stacked, _, dones, _ = chain.step(action)
+        raw = chain.get_original_obs()[:, -d:]
+        starts = dones
+    with pytest.raises(ValueError, match=r"takes observations of shape \(\d+,\)"):
+        agent.predict(np.zeros(3))
