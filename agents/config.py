@@ -41,6 +41,7 @@ CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 ZOO_KEYS = (
     "n_envs", "n_timesteps", "policy", "normalize", "normalize_kwargs", "env_kwargs",
     "eval_env_kwargs", "vec_env", "max_episode_steps", "frame_stack", "noise_type", "noise_std",
+    "action_scale",
 )  # fmt: skip
 NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
 
@@ -62,6 +63,7 @@ class TrainConfig:
     eval_env_kwargs: dict[str, Any] = field(default_factory=dict)
     vec_env: str = "native"
     frame_stack: int = 1
+    action_scale: float = 1.0
     noise_type: str | None = None
     noise_std: float = 0.1
     hyperparams: dict[str, Any] = field(default_factory=dict)
@@ -77,6 +79,8 @@ class TrainConfig:
         }
         if self.frame_stack > 1:
             out["frame_stack"] = self.frame_stack
+        if self.action_scale != 1.0:
+            out["action_scale"] = self.action_scale
         if self.noise_type is not None:
             out["noise_type"] = self.noise_type
             out["noise_std"] = self.noise_std
@@ -255,6 +259,9 @@ def load_config(
     noise_type = zoo.get("noise_type")
     if noise_type is not None and noise_type not in NOISE_TYPES:
         raise ValueError(f"noise_type must be one of {', '.join(NOISE_TYPES)}, got {noise_type!r}")
+    action_scale = float(zoo.get("action_scale", 1.0))
+    if not 0.0 < action_scale <= 1.0:
+        raise ValueError(f"action_scale must be in (0, 1], got {action_scale!r}")
     frame_stack = int(zoo.get("frame_stack", 1))
     if n_envs < 1 or n_timesteps < 1 or frame_stack < 1:
         raise ValueError(
@@ -274,6 +281,7 @@ def load_config(
         eval_env_kwargs=dict(zoo.get("eval_env_kwargs") or {}),
         vec_env=vec_env,
         frame_stack=frame_stack,
+        action_scale=action_scale,
         noise_type=noise_type,
         noise_std=float(zoo.get("noise_std", 0.1)),
         hyperparams=hyper,

@@ -28,7 +28,8 @@ class LoadedAgent:
     are normalised exactly as ``VecNormalize`` did during training. An agent trained with
     ``frame_stack = k`` keeps its last ``k`` observations in the ``state`` that ``predict``
     returns (zeros at an ``episode_start``, as ``VecFrameStack`` does) and normalises the stack,
-    so pass the state back on the next call, as ``evaluate_policy`` does.
+    so pass the state back on the next call, as ``evaluate_policy`` does. An agent trained with
+    ``action_scale = s`` returns its policy's action times ``s``, as the env received it.
     """
 
     def __init__(self, model: Any, meta: dict[str, Any], path: Path) -> None:
@@ -47,6 +48,7 @@ class LoadedAgent:
         else:
             self._mean = None
         self.frame_stack = int(meta.get("frame_stack", 1))
+        self.action_scale = float(meta.get("action_scale", 1.0))
         self.observation_space = model.observation_space
         self.action_space = model.action_space
         self.obs_dim = self.observation_space.shape[-1] // self.frame_stack
@@ -74,6 +76,8 @@ class LoadedAgent:
         if self.frame_stack > 1:
             x, state = self._stack(x, state, episode_start)
         action, _ = self.model.predict(self.normalize(x), deterministic=deterministic)
+        if self.action_scale != 1.0:
+            action = (action * self.action_scale).astype(action.dtype)
         return action, (state if self.frame_stack > 1 else None)
 
     def _stack(self, x: np.ndarray, state: Any, episode_start: Any) -> tuple[np.ndarray, Any]:

@@ -71,6 +71,26 @@ def make_base_env(env_id: str, n_envs: int, kwargs: dict[str, Any], vec_env: str
     return cls([factory] * n_envs)
 
 
+def _scaled(venv, scale: float):
+    """Actions of the policy, in ``[-1, 1]``, times ``scale`` before they reach the env: the
+    agent commands a fraction of the thrusters' range (``action_scale``, ours, default 1)."""
+    if scale == 1.0:
+        return venv
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    class ScaledActions(VecEnvWrapper):
+        def step_async(self, actions) -> None:
+            self.venv.step_async(np.asarray(actions) * scale)
+
+        def reset(self):
+            return self.venv.reset()
+
+        def step_wait(self):
+            return self.venv.step_wait()
+
+    return ScaledActions(venv)
+
+
 def make_eval_env(cfg: TrainConfig, seed: int, n_envs: int):
     """The evaluation env: the training env's options (plus ``eval_env_kwargs``), reseeded with
     the same held-out seeds before every evaluation so evaluations are comparable."""
@@ -90,7 +110,7 @@ def make_eval_env(cfg: TrainConfig, seed: int, n_envs: int):
 
     kwargs = {**cfg.env_kwargs, **cfg.eval_env_kwargs}
     base = make_base_env(cfg.env_id, n_envs, kwargs, cfg.vec_env)
-    return VecMonitor(ReseedVecEnv(base, EVAL_SEED_OFFSET + 1000 * seed))
+    return VecMonitor(_scaled(ReseedVecEnv(base, EVAL_SEED_OFFSET + 1000 * seed), cfg.action_scale))
 
 
 def make_training_env(cfg: TrainConfig, seed: int):
@@ -99,7 +119,7 @@ def make_training_env(cfg: TrainConfig, seed: int):
 
     base = make_base_env(cfg.env_id, cfg.n_envs, cfg.env_kwargs, cfg.vec_env)
     base.seed(seed)
-    return VecMonitor(base)
+    return VecMonitor(_scaled(base, cfg.action_scale))
 
 
 def _normalized(venv, cfg: TrainConfig, training: bool, path: Path | None = None):
@@ -408,6 +428,7 @@ def train(
         "command": command or "",
         "config": _plain(cfg.as_zoo_entry()),
         "frame_stack": cfg.frame_stack,
+        "action_scale": cfg.action_scale,
         "evaluation": evals,
     }
     export_agent(run / "agent", model, model.get_vec_normalize_env(), meta)

@@ -8,6 +8,8 @@
    transient) and over the whole run, the largest error after the transient, and the control
    effort ``int f^T f dt`` [N^2 s] of the applied thruster forces, with the wall time of the run.
    Printed beside the paper's qualitative findings; nothing is tuned to match them.
+   The MAE, max error and effort are ``transboat_gym.benchmark.metrics``' definitions, the
+   ones ``transboat-bench`` reports.
 3. Diagnostics (``--variants``): the same runs with two settings that are not the paper's, to
    explain the numbers: the PID with Table III read literally (``table_reading="parallel"``) and
    the NMPC with a small input weight ``R`` (the paper's cost leaves the thrust along the null
@@ -29,6 +31,7 @@ import numpy as np
 import transboat_gym  # noqa: F401 - registers the ids
 from baselines import NMPC, PID
 from baselines.nmpc import Weights
+from transboat_gym.benchmark.metrics import control_effort, tracking_errors
 
 ID = "TransBoat/Tracking-v0"
 TRAJECTORIES = ("circle", "square", "hourglass")
@@ -46,7 +49,7 @@ def closed_loop(env, policy, steps: int, seed: int = 0) -> dict[str, float | np.
     dt = env.unwrapped.core.dt
     obs, _ = env.reset(seed=seed)
     state = None
-    err, times, fallbacks, effort = [], [], 0, 0.0
+    err, times, fallbacks, thrust = [], [], 0, []
     t0 = time.perf_counter()
     for _ in range(steps):
         action, state = policy.predict(obs, state)
@@ -56,17 +59,18 @@ def closed_loop(env, policy, steps: int, seed: int = 0) -> dict[str, float | np.
                 fallbacks += sol.solver.value != policy.solver.kind.value
         obs, _, term, trunc, info = env.step(action)
         err.append(info["position_error_m"])
-        effort += float(info["thrust_n"] @ info["thrust_n"]) * dt
+        thrust.append(info["thrust_n"])
         if term or trunc:
             break
     wall = time.perf_counter() - t0
     err = np.array(err)
-    skip = min(round(10.0 / dt), len(err) - 1)
+    # the benchmark's definitions (transboat-bench reports the same numbers)
+    mae, max_after = tracking_errors(err, dt)
     return {
-        "mae": float(err[skip:].mean()),
+        "mae": mae,
         "mae_all": float(err.mean()),
-        "max_after": float(err[skip:].max()),
-        "effort": effort,
+        "max_after": max_after,
+        "effort": control_effort(np.array(thrust), dt),
         "wall_s": wall,
         "steps": len(err),
         "terminated": bool(term),

@@ -176,6 +176,30 @@ def verdicts(rows: dict, ctrl: dict) -> None:
 
 
 # ---------------------------------------------------------------------------------- curves
+def reference_eval_error(agent, factory) -> float:
+    """Mean position error of a controller on exactly the agent's training-time evaluation:
+    same env options, same held-out seeds, same episodes, every step (agents.train.TaskEval)."""
+    from agents.train import EVAL_SEED_OFFSET
+
+    cfg = agent.meta.get("config", {}).get(agent.env_id, {})
+    kwargs = {**cfg.get("env_kwargs", {}), **cfg.get("eval_env_kwargs", {})}
+    n = 5
+    base = EVAL_SEED_OFFSET + 1000 * int(agent.meta.get("seed", 0))
+    errs = []
+    for i in range(n):
+        env = gym.make(agent.env_id, **kwargs)
+        policy = factory(env)
+        obs, _ = env.reset(seed=base + i)
+        state = None
+        while True:
+            action, state = policy.predict(obs, state)
+            obs, _, term, trunc, info = env.step(action)
+            errs.append(info["position_error_m"])
+            if term or trunc:
+                break
+    return float(np.mean(errs))
+
+
 def curves(agent_paths: list[str], out: Path) -> None:
     import agents
 
@@ -204,6 +228,19 @@ def curves(agent_paths: list[str], out: Path) -> None:
             f"  {agent.name}: {len(t)} evaluations to {t[-1]} steps in {wall:.0f} s, "
             f"last {y[-1]:.4f}"
         )
+        if "mean_position_error_m" in ev:
+            from baselines import NMPC
+
+            ref = reference_eval_error(agent, lambda env: NMPC(env, on_failure="apply"))
+            walls = np.asarray(ev.get("train_wall_s", [np.nan] * len(t)))
+            hit = np.flatnonzero(y < ref)
+            when = (
+                f"first below it at {t[hit[0]]} steps, {walls[hit[0]]:.0f} s of training"
+                if hit.size
+                else "never below it"
+            )
+            print(f"    NMPC on the same evaluation: {ref:.4f} m; agent {when}")
+            ax.axhline(ref, ls="--", lw=0.8, color=ax.lines[-1].get_color())
     key = "mean position error [m]" if "mean_position_error_m" in ev else "mean episode reward"
     ax.set_xlabel("env steps")
     ax.set_ylabel(key)

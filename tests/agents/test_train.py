@@ -198,14 +198,17 @@ def test_short_training_beats_a_random_policy(tmp_path):
 
 
 def test_frame_stacked_agent_acts_as_the_trained_chain(tmp_path):
-    """frame_stack: the loaded agent's own stack == VecFrameStack + VecNormalize, through resets."""
+    """frame_stack and action_scale: the loaded agent's own stack and scaling == the training
+    chain's VecFrameStack + VecNormalize + scaled actions, through resets."""
     from agents.algos import algo_class
     from agents.config import load_config
     from agents.train import _normalized, make_training_env
 
     result = train(
         TRACK, "sac", seed=4, timesteps=400, out=tmp_path, n_envs=2,
-        hyperparams={"learning_starts": 100, "buffer_size": 5000, "frame_stack": 3},
+        hyperparams={
+            "learning_starts": 100, "buffer_size": 5000, "frame_stack": 3, "action_scale": 0.5,
+        },
         env_kwargs={"max_episode_steps": 30}, checkpoint_freq=10**9, **FAST,
     )  # fmt: skip
     run = Path(result["run"])
@@ -219,10 +222,11 @@ def test_frame_stacked_agent_acts_as_the_trained_chain(tmp_path):
     raw = chain.get_original_obs()[:, -d:]
     state, starts = None, np.ones(2, dtype=bool)
     for _ in range(70):  # crosses two episode ends (30 steps each)
-        expected, _ = agent.model.predict(stacked, deterministic=True)
+        policy_action, _ = agent.model.predict(stacked, deterministic=True)
         action, state = agent.predict(raw, state, starts)
-        np.testing.assert_allclose(action, expected, rtol=1e-5, atol=1e-6)
-        stacked, _, dones, _ = chain.step(action)
+        np.testing.assert_allclose(action, 0.5 * policy_action, rtol=1e-5, atol=1e-6)
+        stacked, _, dones, info = chain.step(policy_action)  # the chain scales it itself
+        np.testing.assert_allclose(info[0]["q"].shape, (6,))
         raw = chain.get_original_obs()[:, -d:]
         starts = dones
     with pytest.raises(ValueError, match=r"takes observations of shape \(\d+,\)"):

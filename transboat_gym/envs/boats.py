@@ -303,6 +303,8 @@ class BoatBatch:
             "thrust_n": self.f[:, i].copy(),
             "expansion_m": float(self.l[i]),
             "time_s": float(self.t[i]),
+            "roll_rad": float(self.attitude[i, 0]),
+            "pitch_rad": float(self.attitude[i, 1]),
         }
 
     def boat_infos(self) -> dict[str, Any]:
@@ -311,6 +313,8 @@ class BoatBatch:
             "thrust_n": self.f.T.copy(),
             "expansion_m": self.l.copy(),
             "time_s": self.t.copy(),
+            "roll_rad": self.attitude[:, 0].copy(),
+            "pitch_rad": self.attitude[:, 1].copy(),
         }
 
 

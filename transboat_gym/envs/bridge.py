@@ -255,8 +255,6 @@ class BridgeCore(BoatBatch):
         out["is_success"] = bool(self.success[i])
         out["energy_j"] = float(self.energy[i])
         out["block_q"] = self.qb[:, i].copy()
-        out["roll_rad"] = float(self.attitude[i, 0])
-        out["pitch_rad"] = float(self.attitude[i, 1])
         out["reward_terms"] = dict(zip(task.BRIDGE_TERMS, self.terms[i].tolist(), strict=True))
         return out
 
@@ -270,8 +268,6 @@ class BridgeCore(BoatBatch):
         out["is_success"] = self.success.copy()
         out["energy_j"] = self.energy.copy()
         out["block_q"] = self.qb.T.copy()
-        out["roll_rad"] = self.attitude[:, 0].copy()
-        out["pitch_rad"] = self.attitude[:, 1].copy()
         out["reward_terms"] = {k: self.terms[:, j].copy() for j, k in enumerate(task.BRIDGE_TERMS)}
         return out
 

@@ -201,8 +201,6 @@ class DockingCore(BoatBatch):
         out["retries"] = int(self.retries[i])
         out["phase"] = int(self.phase[i])
         out["magnet_on"] = bool(self.action[i, self.mag_col] > 0)
-        out["roll_rad"] = float(self.attitude[i, 0])
-        out["pitch_rad"] = float(self.attitude[i, 1])
         for j, k in zip(_GEOM_COLS, _GEOM, strict=True):
             out[k] = float(self.geom[i, j])
         out["yaw_error_rad"] = float(np.arctan2(self.geom[i, 3], self.geom[i, 2]))
@@ -215,8 +213,6 @@ class DockingCore(BoatBatch):
         out["retries"] = self.retries.copy()
         out["phase"] = self.phase.copy()
         out["magnet_on"] = self.action[:, self.mag_col] > 0
-        out["roll_rad"] = self.attitude[:, 0].copy()
-        out["pitch_rad"] = self.attitude[:, 1].copy()
         for j, k in zip(_GEOM_COLS, _GEOM, strict=True):
             out[k] = self.geom[:, j].copy()
         out["yaw_error_rad"] = np.arctan2(self.geom[:, 3], self.geom[:, 2])

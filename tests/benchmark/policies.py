@@ -1,0 +1,34 @@
+"""A user controller for the registry's ``module:Class`` tests (built as ``Class(env)``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class HalfAhead:
+    """Every thruster at half forward thrust (magnet off): a policy a user might bring."""
+
+    def __init__(self, env) -> None:
+        self.shape = env.action_space.shape
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return np.full(self.shape, 0.5, dtype=np.float32), state
+
+
+class NoPredict:
+    def __init__(self, env) -> None:
+        pass
+
+
+class Crash:
+    """A controller with a bug: it raises on its third step."""
+
+    def __init__(self, env) -> None:
+        self.shape = env.action_space.shape
+        self.calls = 0
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        self.calls += 1
+        if self.calls == 3:
+            raise ZeroDivisionError("oops")
+        return np.zeros(self.shape, dtype=np.float32), state

@@ -1,0 +1,8 @@
+"""``python -m transboat_gym.benchmark``: the ``transboat-bench`` CLI."""
+
+import sys
+
+from .cli import main
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,165 @@
+"""Policies by name: what a suite's ``policies`` entry means, and how it is built for an env.
+
+Resolution order for a name:
+
+1. the built-ins :data:`BUILTINS`: ``nmpc`` and ``pid`` map to the task's controller
+   (tracking: ``baselines.NMPC`` / ``baselines.PID``; docking: ``baselines.DockingPlanner``;
+   bridge: ``baselines.BridgePlanner``, NMPC or ``controller="pid"``); ``zero`` (no thrust,
+   magnet off) and ``random`` (uniform actions, seeded from the episode's seed);
+2. ``module:Class``: imported and built as ``Class(env)``;
+3. a path to a saved agent (``.zip``, or any existing file or directory): ``agents.load(path)``;
+4. any other name: a shipped agent, ``agents.load(name)`` (imported only then), if
+   ``agents.available()`` lists it.
+
+Anything else is a ``ValueError`` that lists the valid names. Every policy has SB3's
+``predict(obs, state, episode_start, deterministic)``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from typing import Any
+
+import numpy as np
+
+__all__ = ["BUILTINS", "check_name", "make_policy", "shipped_agents"]
+
+BUILTINS = ("nmpc", "pid", "zero", "random")
+
+
+class ZeroPolicy:
+    """No thrust, magnet off, expansion command 0 (the reference a controller must beat)."""
+
+    def __init__(self, env: Any) -> None:
+        self.shape = env.action_space.shape
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return np.zeros(self.shape, dtype=np.float32), state
+
+
+class RandomPolicy:
+    """Uniform actions in ``[-1, 1]`` from a generator seeded with the episode's seed."""
+
+    def __init__(self, env: Any, seed: int) -> None:
+        self.shape = env.action_space.shape
+        self.rng = np.random.default_rng([seed, 0x7B])
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self.rng.uniform(-1.0, 1.0, self.shape).astype(np.float32), state
+
+
+def _agents_module() -> Any:
+    try:
+        return importlib.import_module("agents")
+    except ImportError:
+        return None
+
+
+def available_agents() -> list[str]:
+    """``agents.available()``, or ``[]`` where the agents package or its function is missing."""
+    mod = _agents_module()
+    fn = getattr(mod, "available", None)
+    if fn is None:
+        return []
+    return [str(n) for n in fn()]
+
+
+def shipped_agents(kind: str) -> list[str]:
+    """The shipped agents for task ``kind``: names from ``agents.available()`` with the task's
+    name as a dash-separated token (``sac-tracking-contracted`` is a tracking agent)."""
+    return [n for n in available_agents() if kind in n.split("-")]
+
+
+def _is_class_ref(name: str) -> bool:
+    mod, sep, cls = name.partition(":")
+    return bool(sep and mod and cls) and not os.path.exists(name)
+
+
+def _is_path(name: str) -> bool:
+    return name.endswith(".zip") or os.path.exists(name)
+
+
+def _valid_names(kind: str) -> str:
+    agents = available_agents()
+    shipped = f"; shipped agents: {', '.join(agents)}" if agents else "; no shipped agents yet"
+    return (
+        f"built-ins {', '.join(BUILTINS)} (the {kind} task's controllers), 'module:Class' "
+        f"(built as Class(env)), or the path of a saved agent (.zip){shipped}"
+    )
+
+
+def check_name(name: str, kind: str) -> None:
+    """Raise ``ValueError`` (listing the valid names) unless ``name`` can be resolved."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"a policy must be a non-empty name, got {name!r}")
+    if name in BUILTINS:
+        return
+    if _is_class_ref(name):
+        _class_of(name)
+        return
+    if _is_path(name):
+        if not os.path.exists(name):
+            raise ValueError(f"saved agent {name!r} does not exist")
+        return
+    if name in available_agents():
+        return
+    raise ValueError(f"unknown policy {name!r}; valid ones are: {_valid_names(kind)}")
+
+
+def _builtin(name: str, kind: str, env: Any, seed: int) -> Any:
+    import baselines
+
+    if name == "zero":
+        return ZeroPolicy(env)
+    if name == "random":
+        return RandomPolicy(env, seed)
+    if kind == "tracking":
+        # as benchmarks/bench_nmpc.py: a failed solve applies its best iterate
+        return baselines.NMPC(env, on_failure="apply") if name == "nmpc" else baselines.PID(env)
+    planner = baselines.DockingPlanner if kind == "docking" else baselines.BridgePlanner
+    return planner(env) if name == "nmpc" else planner(env, controller="pid")
+
+
+def _class_of(name: str) -> Any:
+    mod_name, _, cls_name = name.partition(":")
+    try:
+        mod = importlib.import_module(mod_name)
+    except ImportError as exc:
+        raise ValueError(f"policy {name!r}: cannot import module {mod_name!r}: {exc}") from None
+    cls = getattr(mod, cls_name, None)
+    if cls is None:
+        raise ValueError(f"policy {name!r}: module {mod_name!r} has no attribute {cls_name!r}")
+    return cls
+
+
+def _from_class(name: str, env: Any) -> Any:
+    return _class_of(name)(env)
+
+
+def _from_agents(name: str, env_id: str) -> Any:
+    mod = _agents_module()
+    load = getattr(mod, "load", None)
+    if load is None:
+        raise ValueError(f"policy {name!r} needs agents.load, which this install lacks")
+    agent = load(name)
+    agent_env = getattr(agent, "env_id", env_id)
+    if agent_env != env_id:
+        raise ValueError(f"agent {name!r} was trained on {agent_env}, not on {env_id}")
+    return agent
+
+
+def make_policy(name: str, kind: str, env_id: str, env: Any, seed: int) -> Any:
+    """Build policy ``name`` for ``env`` (an env of task ``kind``, id ``env_id``)."""
+    check_name(name, kind)
+    if name in BUILTINS:
+        policy = _builtin(name, kind, env, seed)
+    elif _is_class_ref(name):
+        policy = _from_class(name, env)
+    else:
+        policy = _from_agents(name, env_id)
+    if not callable(getattr(policy, "predict", None)):
+        raise ValueError(
+            f"policy {name!r} has no predict(obs, state, episode_start, deterministic) method"
+        )
+    return policy

@@ -1,0 +1,132 @@
+"""The ``summary.json`` contract as a JSON-Schema dict, and a small validator for it.
+
+The validator understands the subset of JSON Schema the dict uses (``type`` incl. lists of types,
+``properties``, ``required``, ``additionalProperties``, ``items``, ``minItems``/``maxItems``,
+``enum``, ``propertyNames``), so checking needs no extra dependency.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .metrics import METRICS
+
+__all__ = ["SUMMARY_SCHEMA", "validate", "validate_summary"]
+
+_NUM = ["number", "null"]
+_STAT = {
+    "type": "object",
+    "required": ["mean", "iqm", "ci95"],
+    "properties": {
+        "mean": {"type": _NUM},
+        "iqm": {"type": _NUM},
+        "ci95": {"type": "array", "items": {"type": _NUM}, "minItems": 2, "maxItems": 2},
+        "n": {"type": "integer"},
+    },
+    "additionalProperties": False,
+}
+_ROW = {
+    "type": "object",
+    "required": ["task", "policy", "form", "sea", "episodes", "metrics"],
+    "properties": {
+        "task": {"type": "string"},
+        "policy": {"type": "string"},
+        "form": {"type": "string"},
+        "sea": {"type": "string"},
+        "episodes": {"type": "integer"},
+        "metrics": {
+            "type": "object",
+            "propertyNames": {"enum": list(METRICS)},
+            "additionalProperties": _STAT,
+        },
+    },
+    "additionalProperties": False,
+}
+_ENTRY = {
+    "type": "object",
+    "required": ["quantity", "unit", "paper", "sim", "difference"],
+    "properties": {
+        "quantity": {"type": "string"},
+        "unit": {"type": "string"},
+        "paper": {"type": ["number", "string"]},
+        "sim": {"type": ["number", "string", "null"]},
+        "difference": {"type": ["number", "string", "null"]},
+        "note": {"type": "string"},
+    },
+    "additionalProperties": False,
+}
+SUMMARY_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "required": ["format", "suite", "config", "rows", "paper"],
+    "properties": {
+        "format": {"enum": ["transboat-bench/summary/1"]},
+        "suite": {"type": "string"},
+        "config": {"type": "string"},
+        "notes": {"type": "array", "items": {"type": "string"}},
+        "rows": {"type": "array", "items": _ROW},
+        "paper": {
+            "type": "object",
+            "required": ["source", "policy", "entries"],
+            "properties": {
+                "source": {"type": "string"},
+                "policy": {"type": "string"},
+                "entries": {"type": "array", "items": _ENTRY},
+            },
+            "additionalProperties": False,
+        },
+    },
+    "additionalProperties": False,
+}
+
+_TYPES = {
+    "object": dict,
+    "array": list,
+    "string": str,
+    "null": type(None),
+}
+
+
+def _is(value: Any, kind: str) -> bool:
+    if kind == "integer":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind == "number":
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    return isinstance(value, _TYPES[kind])
+
+
+def validate(value: Any, schema: dict[str, Any], where: str = "$") -> None:
+    """Raise ``ValueError`` naming the first place where ``value`` breaks ``schema``."""
+    if "type" in schema:
+        kinds = schema["type"] if isinstance(schema["type"], list) else [schema["type"]]
+        if not any(_is(value, k) for k in kinds):
+            raise ValueError(f"{where}: expected {' or '.join(kinds)}, got {value!r:.80}")
+    if "enum" in schema and value not in schema["enum"]:
+        raise ValueError(f"{where}: {value!r} is not one of {schema['enum']}")
+    if isinstance(value, dict):
+        for key in schema.get("required", ()):
+            if key not in value:
+                raise ValueError(f"{where}: missing key {key!r}")
+        props = schema.get("properties", {})
+        extra = schema.get("additionalProperties", True)
+        for key, item in value.items():
+            if "propertyNames" in schema:
+                validate(key, schema["propertyNames"], f"{where} key")
+            if key in props:
+                validate(item, props[key], f"{where}.{key}")
+            elif extra is False:
+                raise ValueError(f"{where}: unexpected key {key!r}")
+            elif isinstance(extra, dict):
+                validate(item, extra, f"{where}.{key}")
+    if isinstance(value, list):
+        if len(value) < schema.get("minItems", 0):
+            raise ValueError(f"{where}: needs at least {schema['minItems']} items")
+        if "maxItems" in schema and len(value) > schema["maxItems"]:
+            raise ValueError(f"{where}: holds more than {schema['maxItems']} items")
+        if "items" in schema:
+            for i, item in enumerate(value):
+                validate(item, schema["items"], f"{where}[{i}]")
+
+
+def validate_summary(summary: Any) -> None:
+    """Check ``summary`` against :data:`SUMMARY_SCHEMA` (``ValueError`` where it breaks)."""
+    validate(summary, SUMMARY_SCHEMA)

@@ -1,0 +1,136 @@
+"""The output directory: ``episodes.jsonl`` appended per finished episode, atomic files.
+
+``episodes.jsonl`` holds one JSON record per line, written and flushed (and fsynced) as each
+episode finishes, so a killed run loses at most the episode in flight. :func:`open_store` refuses
+to touch a directory whose ``episodes.jsonl`` belongs to another run: without ``resume`` any
+existing record is an error, with ``resume`` every record must carry this suite's name and
+configuration hash. A torn last line (a kill mid-write) is dropped on resume. Everything else
+(``summary.json``, ``report.md``, the plots) is written to a temporary file and moved into
+place with ``os.replace``, so a reader never sees half a file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+__all__ = ["EPISODES", "EpisodeStore", "atomic_write_bytes", "atomic_write_text", "open_store"]
+
+EPISODES = "episodes.jsonl"
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+_RECORD_START = b'{"id":'  # how every record this module writes begins
+_REQUIRED = ("id", "config", "suite", "task", "policy", "form", "sea", "seed", "metrics")
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; keep the files' usual mode
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def _read_records(path: Path) -> tuple[list[dict[str, Any]], bool]:
+    """The records of ``path`` and whether its last line is torn (an unterminated partial)."""
+    raw = path.read_bytes()
+    lines = raw.split(b"\n")
+    torn = False
+    if lines and lines[-1] == b"":
+        lines.pop()
+    elif lines:  # no final newline: the last write was cut
+        torn = True
+    records = []
+    for i, line in enumerate(lines, 1):
+        try:
+            rec = json.loads(line)
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            if torn and i == len(lines) and line.startswith(_RECORD_START):
+                break
+            raise ValueError(
+                f"{path} is not a transboat-bench episodes file (line {i} is not JSON); "
+                "choose another --out"
+            ) from None
+        if not isinstance(rec, dict) or any(k not in rec for k in _REQUIRED):
+            raise ValueError(
+                f"{path} is not a transboat-bench episodes file (line {i} lacks the keys "
+                f"{', '.join(_REQUIRED)}); choose another --out"
+            )
+        records.append(rec)
+    return records, torn
+
+
+class EpisodeStore:
+    """Appends records to ``episodes.jsonl`` (or keeps them in memory when ``out`` is None)."""
+
+    def __init__(self, out: Path | None, records: list[dict[str, Any]]) -> None:
+        self.out = out
+        self.records = {r["id"]: r for r in records}
+        self._fh = None if out is None else open(out / EPISODES, "a", encoding="utf-8")
+
+    def done(self) -> set[str]:
+        return set(self.records)
+
+    def append(self, record: dict[str, Any]) -> None:
+        self.records[record["id"]] = record
+        if self._fh is not None:
+            self._fh.write(json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n")
+            self._fh.flush()
+            os.fsync(self._fh.fileno())
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+
+def open_store(out: str | None, suite: str, config: str, resume: bool) -> EpisodeStore:
+    """Check ``out`` and open its store; ``ValueError`` (nothing written) if it is not ours."""
+    if out is None:
+        if resume:
+            raise ValueError("--resume needs --out DIR (the run to resume)")
+        return EpisodeStore(None, [])
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"--out {out!r} exists and is not a directory")
+    episodes = path / EPISODES
+    records: list[dict[str, Any]] = []
+    if episodes.exists():
+        records, torn = _read_records(episodes)
+        if (records or torn) and not resume:
+            whose = f" (suite {records[0]['suite']!r})" if records else ""
+            raise ValueError(
+                f"{episodes} already holds {len(records)} episodes{whose}; pass --resume to "
+                "continue that run, or choose another --out (nothing was overwritten)"
+            )
+        foreign = [r for r in records if r["suite"] != suite or r["config"] != config]
+        if foreign:
+            r = foreign[0]
+            raise ValueError(
+                f"{episodes} comes from another configuration (suite {r['suite']!r}, config "
+                f"{r['config']}; this run: suite {suite!r}, config {config}); resume it with the "
+                "same suite and policies, or choose another --out (nothing was overwritten)"
+            )
+        if torn:  # our own file, cut mid-line by a kill: keep the complete records
+            atomic_write_text(
+                episodes,
+                "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records),
+            )
+    else:
+        path.mkdir(parents=True, exist_ok=True)
+    return EpisodeStore(path, records)

@@ -1,0 +1,155 @@
+"""User suites from YAML files: parsing and checking, with errors that name the file and task.
+
+Format (``docs/design/benchmark.md``): a mapping with ``name``, ``description`` and ``tasks``,
+each task a mapping with ``name``, ``env``, ``options``, ``policies``, ``forms``, ``seas`` and
+``seeds`` or ``episodes``, ``max_episode_steps``. Unknown keys and bad values are ``ValueError``s
+listing what is allowed; policies are checked when the suite is expanded
+(:func:`.suites.expand`), env options when its envs are first built.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from .suites import ENV_IDS, SEAS, Suite, SuiteTask
+
+__all__ = ["load"]
+
+_TASK_KEYS = (
+    "name", "env", "options", "policies", "forms", "seas", "seeds", "episodes",
+    "max_episode_steps",
+)  # fmt: skip
+_SUITE_KEYS = ("name", "description", "tasks")
+# options set by the suite task's own fields, never through ``options``
+_RESERVED_OPTIONS = ("form", "sea_state", "max_episode_steps", "render_mode")
+
+
+def _fail(where: str, msg: str) -> ValueError:
+    return ValueError(f"{where}: {msg}")
+
+
+def _str_list(value: Any, where: str, key: str, allowed: Sequence[str] | None = None) -> tuple:
+    items = [value] if isinstance(value, str) else value
+    if not isinstance(items, list) or not items or not all(isinstance(v, str) for v in items):
+        raise _fail(where, f"{key} must be a non-empty list of strings, got {value!r}")
+    if allowed is not None:
+        bad = [v for v in items if v not in allowed]
+        if bad:
+            raise _fail(where, f"unknown {key} {bad!r}; valid ones are: {', '.join(allowed)}")
+    if len(set(items)) != len(items):
+        raise _fail(where, f"{key} lists a name twice: {items!r}")
+    return tuple(items)
+
+
+def _forms(value: Any, where: str) -> tuple[str, ...]:
+    """Form names, or expansions in m (kept as their text, the rows' ``form``)."""
+    from ..envs.options import parse_form
+
+    items = value if isinstance(value, list) else [value]
+    items = [
+        str(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v for v in items
+    ]
+    forms = _str_list(items, where, "forms")
+    for f in forms:
+        try:
+            parse_form(float(f) if f.replace(".", "", 1).isdigit() else f)
+        except ValueError as exc:
+            raise _fail(where, str(exc)) from None
+    return forms
+
+
+def _task_from_dict(raw: Any, where: str) -> SuiteTask:
+    if not isinstance(raw, Mapping):
+        raise _fail(where, f"a task must be a mapping, got {type(raw).__name__}")
+    unknown = sorted(set(raw) - set(_TASK_KEYS))
+    if unknown:
+        raise _fail(where, f"unknown key(s) {unknown}; valid ones are: {', '.join(_TASK_KEYS)}")
+    kind = raw.get("env")
+    by_id = {v: k for k, v in ENV_IDS.items()}
+    kind = by_id.get(kind, kind)
+    if kind not in ENV_IDS:
+        raise _fail(
+            where,
+            f"unknown env {raw.get('env')!r}; valid ones are: "
+            f"{', '.join([*ENV_IDS, *ENV_IDS.values()])}",
+        )
+    name = raw.get("name", kind)
+    if not isinstance(name, str) or not name:
+        raise _fail(where, f"name must be a non-empty string, got {name!r}")
+    options = raw.get("options", {}) or {}
+    if not isinstance(options, Mapping) or not all(isinstance(k, str) for k in options):
+        raise _fail(where, f"options must be a mapping of option names, got {options!r}")
+    reserved = sorted(set(options) & set(_RESERVED_OPTIONS))
+    if reserved:
+        raise _fail(
+            where, f"set {reserved} through the task's forms/seas/max_episode_steps, not options"
+        )
+    if "policies" not in raw:
+        raise _fail(where, "policies is required (e.g. [nmpc, pid])")
+    policies = _str_list(raw["policies"], where, "policies")
+    forms = _forms(raw.get("forms", ["contracted"]), where)
+    seas = _str_list(raw.get("seas", ["calm"]), where, "seas", SEAS)
+    if "seeds" in raw and "episodes" in raw:
+        raise _fail(where, "give either seeds (a list) or episodes (a count), not both")
+    if "seeds" in raw:
+        seeds = raw["seeds"]
+        if (
+            not isinstance(seeds, list)
+            or not seeds
+            or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)
+            or len(set(seeds)) != len(seeds)
+        ):
+            raise _fail(where, f"seeds must be a list of distinct integers >= 0, got {seeds!r}")
+    else:
+        n = raw.get("episodes", 1)
+        if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+            raise _fail(where, f"episodes must be a positive integer, got {n!r}")
+        seeds = list(range(n))
+    steps = raw.get("max_episode_steps")
+    if steps is not None and (not isinstance(steps, int) or isinstance(steps, bool) or steps < 1):
+        raise _fail(where, f"max_episode_steps must be a positive integer, got {steps!r}")
+    return SuiteTask(
+        name=name,
+        kind=kind,
+        policies=policies,
+        forms=forms,
+        seas=seas,
+        seeds=tuple(seeds),
+        options=tuple(sorted(options.items())),
+        max_episode_steps=steps,
+    )
+
+
+def load(path: str) -> Suite:
+    """A user suite from the YAML file ``path``; ``ValueError`` naming the file and task."""
+    try:
+        import yaml
+    except ImportError:
+        raise ValueError('YAML suites need PyYAML: pip install "transboat-gym[bench]"') from None
+    if not os.path.isfile(path):
+        raise ValueError(f"suite file {path!r} does not exist")
+    try:
+        with open(path, encoding="utf-8") as fh:
+            raw = yaml.safe_load(fh)
+    except yaml.YAMLError as exc:
+        raise ValueError(f"suite file {path!r} is not valid YAML: {exc}") from None
+    where = f"suite file {path!r}"
+    if not isinstance(raw, Mapping):
+        raise _fail(where, f"must hold a mapping with {', '.join(_SUITE_KEYS)}, got {raw!r}")
+    unknown = sorted(set(raw) - set(_SUITE_KEYS))
+    if unknown:
+        raise _fail(where, f"unknown key(s) {unknown}; valid ones are: {', '.join(_SUITE_KEYS)}")
+    tasks = raw.get("tasks")
+    if not isinstance(tasks, list) or not tasks:
+        raise _fail(where, "tasks must be a non-empty list")
+    parsed = tuple(_task_from_dict(t, f"{where}, task {i}") for i, t in enumerate(tasks))
+    names = [t.name for t in parsed]
+    if len(set(names)) != len(names):
+        raise _fail(where, f"task names must be distinct, got {names}")
+    default = os.path.splitext(os.path.basename(path))[0]
+    name = raw.get("name", default)
+    if not isinstance(name, str) or not name:
+        raise _fail(where, f"name must be a non-empty string, got {name!r}")
+    return Suite(name, parsed, str(raw.get("description", "")))

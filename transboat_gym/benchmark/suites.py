@@ -1,0 +1,285 @@
+"""Benchmark suites: what to run, declared as data.
+
+A :class:`Suite` is a name and a tuple of :class:`SuiteTask`; a task is one env with fixed options
+crossed with policies x forms x sea states x seeds. :func:`expand` turns a suite into its
+:class:`EpisodeSpec` list, each episode keyed by a stable id (suite, task, policy, form, sea,
+seed), and :func:`config_hash` fingerprints everything that changes the results, so a resumed run
+can tell that its ``episodes.jsonl`` came from the same configuration.
+
+Built in: ``paper`` (the paper's experiments, the default) and ``quick`` (a smoke version); any
+other suite comes from a YAML file (:func:`load_yaml`, format in ``docs/design/benchmark.md``).
+The policy token :data:`SHIPPED_AGENT` stands for "the shipped agent for this task, if one is
+shipped": it expands to the names :func:`agents.available` lists for the task, or to nothing
+with a note.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from . import registry
+
+__all__ = [
+    "BUILTIN_SUITES",
+    "ENV_IDS",
+    "SEAS",
+    "SHIPPED_AGENT",
+    "EpisodeSpec",
+    "Suite",
+    "SuiteTask",
+    "config_hash",
+    "expand",
+    "get_suite",
+    "load_yaml",
+    "resolve_agents",
+]
+
+#: task kind -> env id
+ENV_IDS: dict[str, str] = {
+    "tracking": "TransBoat/Tracking-v0",
+    "docking": "TransBoat/Docking-v0",
+    "bridge": "TransBoat/Bridge-v0",
+}
+SEAS = ("calm", "turbulent")
+SHIPPED_AGENT = "shipped-agent"
+#: bumped whenever a change to the benchmark changes what an episode record means
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class SuiteTask:
+    """One env crossed with policies x forms x seas x seeds.
+
+    ``name`` is the row's ``task`` in ``summary.json`` (e.g. ``tracking-square``); ``kind`` is
+    ``tracking | docking | bridge``; ``options`` are the env's other options (``trajectory``,
+    ``fidelity``, ``n_blocks``...); ``max_episode_steps`` ``None`` keeps the env's default.
+    """
+
+    name: str
+    kind: str
+    policies: tuple[str, ...]
+    forms: tuple[str, ...]
+    seas: tuple[str, ...]
+    seeds: tuple[int, ...]
+    options: tuple[tuple[str, Any], ...] = ()
+    max_episode_steps: int | None = None
+
+    @property
+    def env_id(self) -> str:
+        return ENV_IDS[self.kind]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "env": self.kind,
+            "options": dict(self.options),
+            "policies": list(self.policies),
+            "forms": list(self.forms),
+            "seas": list(self.seas),
+            "seeds": list(self.seeds),
+            "max_episode_steps": self.max_episode_steps,
+        }
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    tasks: tuple[SuiteTask, ...]
+    description: str = ""
+    #: what :func:`resolve_agents` left out, for the report
+    notes: tuple[str, ...] = field(default=())
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode: everything a worker needs, and nothing that differs between workers."""
+
+    suite: str
+    task: str
+    kind: str
+    policy: str
+    form: str
+    sea: str
+    seed: int
+    options: tuple[tuple[str, Any], ...]
+    max_episode_steps: int | None
+    config: str
+
+    @property
+    def id(self) -> str:
+        return json.dumps([self.suite, self.task, self.policy, self.form, self.sea, self.seed])
+
+    @property
+    def row_key(self) -> tuple[str, str, str, str]:
+        return self.task, self.policy, self.form, self.sea
+
+    @property
+    def env_id(self) -> str:
+        return ENV_IDS[self.kind]
+
+
+# ---------------------------------------------------------------------- built-in suites
+def _paper() -> Suite:
+    tracking = tuple(
+        SuiteTask(
+            name=f"tracking-{traj}",
+            kind="tracking",
+            policies=("nmpc", "pid", SHIPPED_AGENT),
+            forms=("contracted", "expanded"),
+            seas=("calm",),
+            seeds=tuple(range(5)),
+            options=(("trajectory", traj),),
+        )
+        for traj in ("circle", "square", "hourglass")
+    )
+    docking = SuiteTask(
+        name="docking",
+        kind="docking",
+        policies=("nmpc",),
+        forms=("contracted", "expanded"),
+        seas=SEAS,
+        seeds=tuple(range(20)),  # "Each test is repeated 20 times."
+    )
+    bridge = SuiteTask(
+        name="bridge",
+        kind="bridge",
+        policies=("nmpc",),
+        forms=("free",),  # Algorithm 1 contracts to deliver and expands to pick up and place
+        seas=("calm",),
+        seeds=tuple(range(5)),
+        options=(("n_blocks", 6),),
+    )
+    return Suite(
+        "paper",
+        (*tracking, docking, bridge),
+        "the paper's tracking, docking and bridge experiments in simulation",
+    )
+
+
+def _quick() -> Suite:
+    return Suite(
+        "quick",
+        (
+            SuiteTask(
+                name="tracking-square",
+                kind="tracking",
+                policies=("nmpc", "pid"),
+                forms=("contracted", "expanded"),
+                seas=("calm",),
+                seeds=(0,),
+                options=(("trajectory", "square"),),
+                max_episode_steps=300,
+            ),
+            SuiteTask(
+                name="docking",
+                kind="docking",
+                policies=("nmpc",),
+                forms=("contracted", "expanded"),
+                seas=SEAS,
+                seeds=(0, 1),
+            ),
+            SuiteTask(
+                name="bridge",
+                kind="bridge",
+                policies=("nmpc",),
+                forms=("free",),
+                seas=("calm",),
+                seeds=(0,),
+                options=(("n_blocks", 2),),
+            ),
+        ),
+        "a smoke version of the paper suite (under a minute)",
+    )
+
+
+BUILTIN_SUITES = {"paper": _paper, "quick": _quick}
+
+
+def get_suite(name_or_path: str) -> Suite:
+    """A built-in suite by name, or a user suite from a YAML file; agents resolved."""
+    if name_or_path in BUILTIN_SUITES:
+        suite = BUILTIN_SUITES[name_or_path]()
+    elif name_or_path.endswith((".yaml", ".yml")) or os.path.isfile(name_or_path):
+        suite = load_yaml(name_or_path)
+    else:
+        raise ValueError(
+            f"unknown suite {name_or_path!r}; valid ones are: {', '.join(BUILTIN_SUITES)}, "
+            "or the path of a YAML suite file"
+        )
+    return resolve_agents(suite)
+
+
+def load_yaml(path: str) -> Suite:
+    """A user suite from a YAML file (:mod:`.suite_file`; format: ``docs/design/benchmark.md``)."""
+    from .suite_file import load
+
+    return load(path)
+
+
+# ---------------------------------------------------------------------- agents, expansion
+def resolve_agents(suite: Suite) -> Suite:
+    """Replace :data:`SHIPPED_AGENT` by the shipped agents for each task (or drop it, noted)."""
+    tasks, notes = [], list(suite.notes)
+    for task in suite.tasks:
+        if SHIPPED_AGENT not in task.policies:
+            tasks.append(task)
+            continue
+        shipped = registry.shipped_agents(task.kind)
+        if not shipped:
+            notes.append(
+                f"{task.name}: no shipped agent for the {task.kind} task yet "
+                "(agents.available() lists none); its rows are skipped"
+            )
+        policies: list[str] = []
+        for p in task.policies:
+            policies.extend(shipped if p == SHIPPED_AGENT else [p])
+        tasks.append(replace(task, policies=tuple(dict.fromkeys(policies))))
+    return replace(suite, tasks=tuple(tasks), notes=tuple(notes))
+
+
+def config_hash(suite: Suite) -> str:
+    """A fingerprint of everything that changes the results (not the notes or description)."""
+    blob = json.dumps(
+        {
+            "format": FORMAT_VERSION,
+            "suite": suite.name,
+            "tasks": [t.as_dict() for t in suite.tasks],
+        },
+        sort_keys=True,
+        default=repr,
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def expand(suite: Suite) -> list[EpisodeSpec]:
+    """Every episode of ``suite``, in report order; the policy names are checked here."""
+    cfg = config_hash(suite)
+    specs: list[EpisodeSpec] = []
+    for task in suite.tasks:
+        for policy in task.policies:
+            registry.check_name(policy, task.kind)
+            for form in task.forms:
+                for sea in task.seas:
+                    for seed in task.seeds:
+                        specs.append(
+                            EpisodeSpec(
+                                suite.name,
+                                task.name,
+                                task.kind,
+                                policy,
+                                form,
+                                sea,
+                                int(seed),
+                                task.options,
+                                task.max_episode_steps,
+                                cfg,
+                            )
+                        )
+    ids = [s.id for s in specs]
+    if len(set(ids)) != len(ids):
+        raise ValueError(f"suite {suite.name!r} lists an episode twice")
+    return specs
