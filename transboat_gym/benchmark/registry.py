@@ -71,6 +71,20 @@ def shipped_agents(kind: str) -> list[str]:
     return [n for n in available_agents() if kind in n.split("-")]
 
 
+def agent_form(name: str) -> str | None:
+    """The ``form`` a shipped agent was trained on (read from its ``agent.json`` without loading
+    torch), or ``None`` for anything that is not a shipped agent or names no form."""
+    if name not in available_agents():
+        return None
+    import json
+
+    from agents.loading import PRETRAINED_DIR
+
+    meta = json.loads((PRETRAINED_DIR / name / "agent.json").read_text())
+    form = meta.get("env_kwargs", {}).get("form", "contracted")
+    return str(form)
+
+
 def _is_class_ref(name: str) -> bool:
     mod, sep, cls = name.partition(":")
     return bool(sep and mod and cls) and not os.path.exists(name)

@@ -262,7 +262,10 @@ def expand(suite: Suite) -> list[EpisodeSpec]:
     for task in suite.tasks:
         for policy in task.policies:
             registry.check_name(policy, task.kind)
+            trained_form = registry.agent_form(policy)
             for form in task.forms:
+                if trained_form is not None and form != trained_form:
+                    continue  # a shipped agent runs on the form it was trained for
                 for sea in task.seas:
                     for seed in task.seeds:
                         specs.append(
