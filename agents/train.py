@@ -38,6 +38,9 @@ __all__ = ["EVAL_SEED_OFFSET", "build_parser", "main", "make_training_env", "tra
 
 #: Evaluation episodes start from seeds far from any training seed (held out).
 EVAL_SEED_OFFSET = 1_000_003
+#: The env info entries training uses (the evaluation's task measures); fewer per-env dicts
+#: keep SB3's adapter cheap.
+TRAIN_INFO_KEYS = ("position_error_m", "docked", "is_success", "retries", "blocks_placed")
 
 
 # ---------------------------------------------------------------------------------- env plumbing
@@ -60,7 +63,7 @@ def make_base_env(env_id: str, n_envs: int, kwargs: dict[str, Any], vec_env: str
     if vec_env == "native":
         from transboat_gym.envs.sb3 import make_sb3_vec_env
 
-        return make_sb3_vec_env(env_id, num_envs=n_envs, **kwargs)
+        return make_sb3_vec_env(env_id, num_envs=n_envs, info_keys=TRAIN_INFO_KEYS, **kwargs)
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 

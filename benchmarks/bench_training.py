@@ -75,7 +75,11 @@ def env_share(algo: str, steps: int, n_envs: int) -> dict[str, float]:
     hyper = dict(cfg.hyperparams)
     if algo == "sac":
         hyper["learning_starts"] = min(hyper.get("learning_starts", 100), steps // 4)
-    timed = Timed(make_sb3_vec_env(ID, num_envs=n_envs, **cfg.env_kwargs))
+    from agents.train import TRAIN_INFO_KEYS
+
+    timed = Timed(
+        make_sb3_vec_env(ID, num_envs=n_envs, info_keys=TRAIN_INFO_KEYS, **cfg.env_kwargs)
+    )
     venv = VecMonitor(timed)
     model = cls(cfg.policy, venv, seed=0, device="cpu", **hyper)
     t0 = time.perf_counter()

@@ -138,7 +138,7 @@ def test_interrupted_run_leaves_a_loadable_checkpoint_and_resumes(tmp_path):
         sys.executable, str(ROOT / "train.py"), "--env", TRACK, "--algo", "sac", "--seed", "5",
         "--out", str(tmp_path), "--n-envs", "2", "--timesteps", "1000000",
         "--hyperparams", "learning_starts:100", "buffer_size:50000", "batch_size:32",
-        "--checkpoint-freq", "10000000", "--eval-freq", "10000000", "--no-progress",
+        "--checkpoint-freq", "200", "--eval-freq", "10000000", "--no-progress",
         "--no-tensorboard",
     ]  # fmt: skip
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
@@ -146,7 +146,10 @@ def test_interrupted_run_leaves_a_loadable_checkpoint_and_resumes(tmp_path):
     run = tmp_path / "tracking-v0_sac_s5"
     line = proc.stderr.readline()  # "training sac on ..." once learning starts
     assert line.startswith("training sac on"), line + proc.stderr.read()
-    time.sleep(3.0)  # let it learn a little
+    deadline = time.monotonic() + 240
+    while latest_checkpoint(run / "checkpoints") is None:  # it has learnt >= 200 steps
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
@@ -154,7 +157,7 @@ def test_interrupted_run_leaves_a_loadable_checkpoint_and_resumes(tmp_path):
     ckpt = latest_checkpoint(run / "checkpoints")
     state = verify_checkpoint(ckpt)
     steps = state["num_timesteps"]
-    assert steps > 0
+    assert steps >= 200
     done = train(
         TRACK, "sac", seed=5, timesteps=steps + 200, out=tmp_path, resume=True, **FAST
     )  # fmt: skip

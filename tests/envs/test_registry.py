@@ -57,3 +57,29 @@ def test_sb3_adapter_runs_ppo(env_id):
     model.learn(64)
     action, _ = model.predict(venv.reset(), deterministic=True)
     assert action.shape == (2, *venv.action_space.shape)
+
+
+def test_sb3_adapter_info_keys_keep_only_those_and_the_sb3_entries():
+    pytest.importorskip("stable_baselines3")
+    from transboat_gym.envs.sb3 import make_sb3_vec_env
+
+    full = make_sb3_vec_env("TransBoat/Tracking-v0", num_envs=3, max_episode_steps=4)
+    slim = make_sb3_vec_env(
+        "TransBoat/Tracking-v0", num_envs=3, max_episode_steps=4, info_keys=("position_error_m",)
+    )
+    for v in (full, slim):
+        v.seed(5)
+        v.reset()
+    a = np.zeros((3, 4), np.float32)
+    for step in range(4):
+        *_, done_f, info_f = full.step(a)
+        *_, done_s, info_s = slim.step(a)
+        np.testing.assert_array_equal(done_f, done_s)
+        for f, s in zip(info_f, info_s, strict=True):
+            assert s["position_error_m"] == f["position_error_m"]
+            assert s["TimeLimit.truncated"] == f["TimeLimit.truncated"] == (step == 3)
+            extra = {"position_error_m", "TimeLimit.truncated", "terminal_observation"}
+            assert set(s) == extra & set(f)
+            if step == 3:
+                np.testing.assert_array_equal(s["terminal_observation"], f["terminal_observation"])
+    assert isinstance(info_f[0]["reward_terms"], dict) and "q" in info_f[0]
