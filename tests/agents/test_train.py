@@ -228,8 +228,7 @@ def test_frame_stacked_agent_acts_as_the_trained_chain(tmp_path):
         policy_action, _ = agent.model.predict(stacked, deterministic=True)
         action, state = agent.predict(raw, state, starts)
         np.testing.assert_allclose(action, 0.5 * policy_action, rtol=1e-5, atol=1e-6)
-        stacked, _, dones, info = chain.step(policy_action)  # the chain scales it itself
-        np.testing.assert_allclose(info[0]["q"].shape, (6,))
+        stacked, _, dones, _ = chain.step(policy_action)  # the chain scales it itself
         raw = chain.get_original_obs()[:, -d:]
         starts = dones
     with pytest.raises(ValueError, match=r"takes observations of shape \(\d+,\)"):

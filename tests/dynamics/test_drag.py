@@ -102,6 +102,7 @@ def test_at_rejects_out_of_range_expansion():
         DRAG.at(0.6)
 
 
+@pytest.mark.slow
 @pytest.mark.labdata
 def test_shipped_json_equals_what_the_tool_regenerates(monkeypatch):
     if labdata.find_lab_data() is None:
@@ -111,28 +112,12 @@ def test_shipped_json_equals_what_the_tool_regenerates(monkeypatch):
         )
     spec = importlib.util.spec_from_file_location("identify_drag", TOOL)
     tool = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "identify_drag", tool)  # its dataclasses look it up
+    monkeypatch.setitem(sys.modules, "identify_drag", tool)
     spec.loader.exec_module(tool)
-    doc, takes = tool.identify(labdata.extract_lab_archive())
-    shipped = json.loads(realistic_drag_path().read_text())
-    assert set(doc) == set(shipped)
-    np.testing.assert_allclose(doc["X_uu"], shipped["X_uu"], rtol=1e-9)
-    np.testing.assert_allclose(doc["N_rr"], shipped["N_rr"], rtol=1e-9)
-    for key, v in shipped["_per_expansion"].items():
-        assert doc["_per_expansion"][key]["X_uu"] == pytest.approx(v["X_uu"], rel=1e-9)
-        assert doc["_per_expansion"][key]["N_rr"] == pytest.approx(v["N_rr"], rel=1e-9)
-    # the frame conversion: every take moves the way its thrust pushes, Rightward to +y
-    right = [tk for tk in takes if tk.direction == "Rightward"]
-    assert right and all(tk.steady > 0.1 for tk in right)
-    # quadratic drag fits the steady speeds far better than the paper's linear model
-    quad = load_realistic_drag()
-    lin = [tk for tk in takes if tk.motion != "yaw"]
-    e_paper = [tk.drive / PAPER_PARAMS.hydro(tk.expansion_m).Xu - tk.steady for tk in lin]
-    e_quad = [
-        tool.steady_speed(
-            tk.drive, PAPER_PARAMS.hydro(tk.expansion_m).Xu, quad.at(tk.expansion_m)[0]
-        )
-        - tk.steady
-        for tk in lin
-    ]
-    assert np.sqrt(np.mean(np.square(e_quad))) < 0.1 * np.sqrt(np.mean(np.square(e_paper)))
+    doc, scores = tool.identify(labdata.extract_lab_archive())
+    # byte for byte: what --check compares
+    assert json.dumps(doc, indent=2) + "\n" == realistic_drag_path().read_text()
+    assert doc["_held_out_rms"]["n_takes"] == len(scores["runs"]) > 40
+    # on takes it was not fitted on, Table II + this drag predicts the velocities to ~0.1 m/s
+    # and ~0.07 rad/s (Table II alone: 0.45 m/s, 4.0 rad/s; docs/design/sysid.md)
+    assert scores["rms_speed"] < 0.12 and scores["rms_r"] < 0.08

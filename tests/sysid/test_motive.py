@@ -17,8 +17,11 @@ from transboat_gym.sysid.motive import (
     parse_commands,
     parse_extension,
     read_motive_csv,
+    tracked_frames,
+    unflip_heading,
 )
 
+HEADER_LINES_N = 7
 HEADER = [
     "Format Version,1.23,Take Name,Take synthetic,Capture Frame Rate,120.000000,"
     "Rotation Type,Quaternion,Length Units,Meters,Coordinate Space,Global",
@@ -163,3 +166,39 @@ def test_real_forward_take_moves_forward():
     second_half = log["t"] >= 0.5 * log["t"][-1]
     assert np.median(log["u"][second_half]) > 0.1
     assert abs(np.median(log["v"][second_half])) < np.median(log["u"][second_half])
+
+
+def test_mis_tracked_frames_are_dropped_and_flips_undone(tmp_path):
+    t = np.arange(601) / 120.0
+    psi = 0.4 + 1.2 * t  # spinning at 1.2 rad/s
+    x, y = 0.1 * t, -0.05 * t
+    path = write_take(take_dir(tmp_path) / "Take glitch.csv", t, x, y, psi)
+    lines = path.read_text().splitlines()
+    flipped = psi.copy()
+    flipped[200:260] += np.pi  # Motive solves the body turned half round for 0.5 s
+    tilted = Rotation.from_euler("x", 0.8).as_quat()  # a mis-solved frame, tilted 46 deg
+    for i in range(len(t)):
+        cells = lines[HEADER_LINES_N + i].split(",")
+        if 200 <= i < 260:
+            q = Rotation.from_euler("y", math.pi / 2 - flipped[i]).as_quat()
+            cells[2:6] = [f"{v:.6f}" for v in q]
+        if i == 400:
+            cells[2:6] = [f"{v:.6f}" for v in tilted]
+        if i == 450:
+            cells[6] = f"{x[i] + 0.4:.6f}"  # a position jump of 0.4 m in 1/120 s
+        lines[HEADER_LINES_N + i] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+    log = read_motive_csv(path)
+    assert len(log["t"]) == len(t) - 2  # the tilted and the displaced frame
+    keep = ~np.isin(np.arange(len(t)), [400, 450])
+    np.testing.assert_allclose(log["psi"], psi[keep], atol=1e-5)
+    np.testing.assert_allclose(log["r"], 1.2, atol=1e-3)
+
+
+def test_tracking_helpers():
+    t = np.arange(5) / 120.0
+    eta = np.zeros((5, 3))
+    eta[2, 0] = 0.5
+    assert tracked_frames(t, eta).tolist() == [True, True, False, True, True]
+    psi = np.array([0.0, 0.01, 0.02 + np.pi, 0.03 + np.pi, 0.04])
+    np.testing.assert_allclose(unflip_heading(psi), [0.0, 0.01, 0.02, 0.03, 0.04], atol=1e-12)

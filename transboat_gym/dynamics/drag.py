@@ -8,7 +8,10 @@ with ``D_n = diag(X_|u|u |u|, Y_|v|v |v|, N_|r|r |r|)``; this module holds the q
 coefficients as polynomials in the expansion ``l`` like Table II (Eq. 18), ``X_uu = Y_vv`` by
 the hull's symmetry, and hands them to :func:`transboat_gym.dynamics.api.step_plant` as
 ``quad_drag``. The linear terms stay Table II's. The shipped values
-(``data/realistic_drag.json``) are identified from the logs by ``tools/identify_drag.py``.
+(``data/realistic_drag.json``) are identified from the logs by ``tools/identify_drag.py``:
+the system-identification package's ``rich`` model (Table II + this drag + the 0.15 s thrust
+lag, the realistic plant's structure) fitted by Eq. (17) to the training takes, with Table II's
+masses and linear terms held (``docs/design/sysid.md``).
 """
 
 from __future__ import annotations

@@ -1,19 +1,31 @@
 """System identification of the TransBoat's hydrodynamic parameters (paper Section III-B).
 
-:mod:`.manoeuvres` makes (or smooths) the straight, circle and spin takes; :mod:`.fit` solves
-Eq. (17) at each expansion and regresses Eq. (18) across them.
+:mod:`.manoeuvres` makes (or smooths) the straight, circle and spin takes; :mod:`.logs` reads
+and checks logs (CSV, Parquet, Motive, the hardware backend's JSON lines); :mod:`.models` holds
+the two model structures (``paper``, ``rich``); :mod:`.fit` solves Eq. (17) at each expansion,
+regresses Eq. (18) across them and validates on held-out logs; :mod:`.results` writes the
+parameter file and the tables, :mod:`.plots` the Fig. 8-style figures; :mod:`.cli` is
+``transboat-sysid``.
 """
 
-from .fit import fit_expansion, identify, regress
+from .fit import fit_expansion, identify, regress, regress_drag, validate
+from .logs import read_log, validate_log, write_log
 from .manoeuvres import COLUMNS, Manoeuvre, estimate_velocities, generate_set, synthetic_log
+from .models import ModelStructure
 
 __all__ = [
     "COLUMNS",
     "Manoeuvre",
+    "ModelStructure",
     "estimate_velocities",
     "fit_expansion",
     "generate_set",
     "identify",
+    "read_log",
     "regress",
+    "regress_drag",
     "synthetic_log",
+    "validate",
+    "validate_log",
+    "write_log",
 ]

@@ -1,14 +1,15 @@
 """Gray-box identification of Section III-B: Eq. (17) per expansion, then Eq. (18) across them.
 
 Stage 1, :func:`fit_expansion`: at one expansion ``l``, every log is re-simulated from its
-initial state with its own thrust inputs, all logs (and, for the Jacobian, all perturbed
-parameter sets) at once through the batched :func:`transboat_gym.dynamics.step`, and
+initial state with its own thrust inputs (:func:`.models.simulate`: all logs, and for the
+Jacobian all perturbed parameter sets, in one batched simulation), and
 
     argmin_lambda  sum_t eps(t)^T W eps(t),   eps = v_experiment - v_simulated,   lo <= lambda <= hi
 
 is solved with the trust-region-reflective method (``scipy.optimize.least_squares``,
-``method="trf"``). Stage 2, :func:`regress`: a polynomial in ``l`` per parameter (Eq. 18),
-coefficients highest order first as in Table II. :func:`identify` runs both.
+``method="trf"``) in log-parameter space. Stage 2, :func:`regress`: a polynomial in ``l`` per
+parameter (Eq. 18), coefficients highest order first as in Table II. :func:`identify` runs
+both; :func:`validate` scores identified parameter functions on (held-out) logs.
 """
 
 from __future__ import annotations
@@ -21,66 +22,32 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..dynamics.api import step
+from ..dynamics.drag import QuadraticDrag
 from ..dynamics.params import HYDRO_NAMES, PAPER_PARAMS, TransBoatParams
-from .manoeuvres import COLUMNS
+from ..dynamics.thrusters import DEFAULT_THRUST_TIME_CONSTANT_S
+from .logs import MIN_SAMPLES, validate_log
+from .models import DRAG_NAMES, ModelStructure, free_names, parameter_names, simulate, twin_of
 
-__all__ = ["MIN_SAMPLES", "fit_expansion", "identify", "regress"]
+__all__ = ["MIN_SAMPLES", "fit_expansion", "identify", "regress", "regress_drag", "validate"]
 
-#: Fewest rows a log may have.
-MIN_SAMPLES = 10
 _VEL = ("u", "v", "r")
-#: Free parameters and the ones tied to them by the hull's symmetry (m1 = m2, Xu = Yv).
-_SYMMETRIC_FREE = ("m1", "m3", "Xu", "Nr")
-_TWINS = {"m2": "m1", "Yv": "Xu"}
 _FD_STEP = 1e-6  # forward-difference step, in log-parameter space and in m/s, rad/s
 _NU0_RANGE = 0.5  # how far a fitted initial velocity may move from the logged one
-
-
-def _check_log(name: str, log: Any, l: float) -> dict[str, np.ndarray]:
-    """The log's columns as float arrays, or a ``ValueError`` naming the log, column and row."""
-    if not isinstance(log, Mapping):
-        raise ValueError(f"log {name} must be a mapping of columns, got {type(log).__name__}")
-    missing = [c for c in COLUMNS if c not in log]
-    if missing:
-        raise ValueError(f"log {name} lacks column(s) {', '.join(missing)}")
-    cols = {}
-    for c in COLUMNS:
-        try:
-            arr = np.asarray(log[c], dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"log {name}: column {c} is not numeric") from None
-        if arr.ndim != 1:
-            raise ValueError(f"log {name}: column {c} must be 1-D, got shape {arr.shape}")
-        cols[c] = arr
-    n = len(cols["t"])
-    for c, arr in cols.items():
-        if len(arr) != n:
-            raise ValueError(f"log {name}: column {c} has {len(arr)} rows, column t has {n}")
-    if n < MIN_SAMPLES:
-        raise ValueError(f"log {name} is too short: {n} rows, at least {MIN_SAMPLES} needed")
-    for c, arr in cols.items():
-        bad = np.flatnonzero(~np.isfinite(arr))
-        if bad.size:
-            raise ValueError(
-                f"log {name}: column {c} is not finite ({arr[bad[0]]}) at row {bad[0]}"
-            )
-    back = np.flatnonzero(np.diff(cols["t"]) <= 0.0)
-    if back.size:
-        k = int(back[0]) + 1
-        raise ValueError(f"log {name}: time is not increasing at row {k} (t = {cols['t'][k]} s)")
-    off = np.flatnonzero(np.abs(cols["l"] - l) > 1e-6)
-    if off.size:
-        raise ValueError(
-            f"log {name}: column l is {cols['l'][off[0]]} m at row {off[0]}, "
-            f"but the logs are fitted at l = {l} m"
-        )
-    return cols
+#: Default bounds of the drag terms [kg/m], [kg m^2] (no paper value to scale from).
+_DRAG_BOUNDS = {"X_uu": (0.5, 2000.0), "N_rr": (0.02, 200.0)}
+_DIVERGED = 1e3  # velocity error [m/s, rad/s] standing in for a diverged simulation
+_FIT_KWARGS = (
+    "weights",
+    "bounds",
+    "fixed",
+    "fit_initial_velocity",
+    "thrust_time_constant_s",
+)
 
 
 def _named(logs: Any) -> list[tuple[str, Any]]:
     if isinstance(logs, Mapping):
-        return [(repr(k), v) for k, v in logs.items()]
+        return [(str(k), v) for k, v in logs.items()]
     if isinstance(logs, Sequence) and not isinstance(logs, str):
         return [(str(i), v) for i, v in enumerate(logs)]
     raise ValueError(f"logs must be a mapping or a sequence of logs, got {type(logs).__name__}")
@@ -102,6 +69,7 @@ class _Batch:
     frac: list[np.ndarray]  # per log: position inside that interval, [0, 1]
     target: np.ndarray  # (rows, 3) experimental velocities, logs concatenated
     sqrt_w: np.ndarray  # (3,)
+    bounds: np.ndarray  # (n_logs + 1,) first target row of each log
 
 
 def _prepare(cols: list[dict[str, np.ndarray]], weights: Any) -> _Batch:
@@ -128,41 +96,42 @@ def _prepare(cols: list[dict[str, np.ndarray]], weights: Any) -> _Batch:
         if w.shape != (3,) or not (np.isfinite(w).all() and (w >= 0).all() and w.sum() > 0):
             raise ValueError(f"weights must be 3 non-negative numbers [W_u, W_v, W_r], got {w}")
     q0 = np.stack([[c[k][0] for k in ("x", "y", "psi", "u", "v", "r")] for c in cols])
-    return _Batch(q0, f, dt, idx, frac, target, np.sqrt(w))
+    bounds = np.concatenate([[0], np.cumsum([len(t) - 1 for t in rel])])
+    return _Batch(q0, f, dt, idx, frac, target, np.sqrt(w), bounds)
 
 
-def _params_batch(values: np.ndarray) -> TransBoatParams:
-    """``values (P, 6)`` as P constant-in-``l`` models of batch shape ``(P, 1)``."""
-    p = values.shape[0]
-    return TransBoatParams(**{n: values[:, i].reshape(p, 1, 1) for i, n in enumerate(HYDRO_NAMES)})
-
-
-def _simulate(values: np.ndarray, nu0: np.ndarray, l: float, b: _Batch) -> np.ndarray:
-    """Weighted errors ``(P, rows * 3)`` of P parameter sets ``values (P, 6)`` started from
-    initial velocities ``nu0 (P, n_logs, 3)``, in one simulation."""
-    p = values.shape[0]
-    params = _params_batch(values)
-    n_steps, n_logs = b.f.shape[:2]
-    f = np.ascontiguousarray(np.broadcast_to(b.f[:, None], (n_steps, p, n_logs, 4)))
-    q = np.array(np.broadcast_to(b.q0, (p, n_logs, 6)))
-    q[..., 3:] = nu0
-    nu = np.empty((n_steps + 1, p, n_logs, 3))
-    nu[0] = q[..., 3:]
-    for k in range(n_steps):
-        q = step(q, f[k], l, b.dt, params)
-        nu[k + 1] = q[..., 3:]
+def _errors(nu: np.ndarray, b: _Batch) -> np.ndarray:
+    """Unweighted errors ``(P, rows, 3)`` of the simulated ``nu (n_steps + 1, P, n_logs, 3)``."""
     sim = []
     for i, (k, a) in enumerate(zip(b.idx, b.frac, strict=True)):
         lo, hi = nu[k, :, i], nu[k + 1, :, i]  # (rows_i, P, 3)
         sim.append(lo + a[:, None, None] * (hi - lo))
-    eps = (b.target[:, None, :] - np.concatenate(sim)) * b.sqrt_w
-    return eps.transpose(1, 0, 2).reshape(p, -1)
+    return (b.target[:, None, :] - np.concatenate(sim)).transpose(1, 0, 2)
 
 
 def _default_bounds(l: float) -> dict[str, tuple[float, float]]:
-    """A fifth to five times the paper's value at ``l``: wide, and safely positive."""
+    """A tenth to twenty times the paper's value at ``l`` (wide: Table II's values are tied to
+    the authors' force map; the lab's logs put the masses near 5 times them), the drag terms
+    in :data:`_DRAG_BOUNDS`."""
     h = PAPER_PARAMS.hydro(l)
-    return {n: (0.2 * float(getattr(h, n)), 5.0 * float(getattr(h, n))) for n in HYDRO_NAMES}
+    box = {n: (0.1 * float(getattr(h, n)), 20.0 * float(getattr(h, n))) for n in HYDRO_NAMES}
+    return box | _DRAG_BOUNDS
+
+
+def _run_residuals(names: list[str], err: np.ndarray, b: _Batch) -> dict[str, dict[str, float]]:
+    """Per log: RMS error of u, v [m/s], r [rad/s] and of the planar speed [m/s]."""
+    out = {}
+    for i, name in enumerate(names):
+        e = err[b.bounds[i] : b.bounds[i + 1]]
+        rms = np.sqrt(np.mean(e**2, axis=0))
+        out[name] = {
+            "rms_u": float(rms[0]),
+            "rms_v": float(rms[1]),
+            "rms_r": float(rms[2]),
+            "rms_speed": float(np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))),
+            "rows": len(e),
+        }
+    return out
 
 
 def fit_expansion(
@@ -172,102 +141,190 @@ def fit_expansion(
     weights: Any = None,
     bounds: Mapping[str, tuple[float, float]] | None = None,
     *,
+    model: str | ModelStructure = ModelStructure.PAPER,
+    fixed: Mapping[str, float] | None = None,
     fit_initial_velocity: bool = True,
-) -> dict[str, float]:
+    thrust_time_constant_s: float = DEFAULT_THRUST_TIME_CONSTANT_S,
+) -> dict[str, Any]:
     """Solve Eq. (17) at one expansion ``l`` [m] from the logs taken there.
 
     Args:
         logs: a mapping (name -> log) or a sequence of logs with the columns of
             :data:`transboat_gym.sysid.manoeuvres.COLUMNS`, all taken at ``l``.
-        symmetric: impose ``m1 = m2`` and ``Xu = Yv`` (the paper's assumption): four free values.
+        symmetric: impose ``m1 = m2`` and ``Xu = Yv`` (the paper's assumption).
         weights: the diagonal of ``W`` for ``[u, v, r]`` errors; by default each channel is
             weighted by one over its mean square velocity, so that the three count alike.
         bounds: ``{name: (lo, hi)}`` in SI units for any of the free parameters; unnamed ones
-            default to 0.2-5 times Table II's value at ``l``. The search starts at the
-            geometric middle of the bounds and runs in log-parameter space.
+            default to 0.1-20 times Table II's value at ``l`` (drag: 0.5-2000 kg/m,
+            0.02-200 kg m^2). The search starts at the geometric middle of the bounds.
+        model: ``"paper"`` (linear damping) or ``"rich"`` (+ quadratic drag ``X_uu = Y_vv``,
+            ``N_rr`` and the thrust lag); see :mod:`.models`.
+        fixed: ``{name: value}`` parameters held at a value instead of fitted (with
+            ``symmetric``, fixing ``m1`` or ``Xu`` fixes its twin too).
         fit_initial_velocity: also fit each log's initial ``[u, v, r]`` (within
             +-0.5 m/s or rad/s of the logged one, where the search starts). Velocities derived
             from noisy poses are least certain at a log's first row, and a simulation started
             from a wrong one biases the masses; poses and inputs are taken as logged.
+        thrust_time_constant_s: the rich model's thrust lag [s] (held, not fitted).
 
     Returns:
-        ``{"m1", "m2", "m3", "Xu", "Yv", "Nr"}`` [kg, kg, kg m^2, kg/s, kg/s, kg m^2/s] and
-        ``"residual"``, the minimised ``sum_t eps^T W eps``.
+        The parameters by name (``m1, m2, m3, Xu, Yv, Nr`` [kg, kg, kg m^2, kg/s, kg/s,
+        kg m^2/s], plus ``X_uu, N_rr`` [kg/m, kg m^2] for ``rich``), ``"residual"`` (the
+        minimised ``sum_t eps^T W eps``), ``"runs"`` (per log: RMS errors ``rms_u, rms_v,
+        rms_r, rms_speed`` and ``rows``) and ``"nfev"``.
 
     Raises:
         ValueError: for a bad log (naming it, and the column and row), bad bounds or weights.
     """
+    model = ModelStructure.parse(model)
     l = float(PAPER_PARAMS.check_expansion(l, "l"))
     named = _named(logs)
     if not named:
         raise ValueError("fit_expansion needs at least one log")
-    cols = [_check_log(name, log, l) for name, log in named]
+    cols = [validate_log(log, name, l) for name, log in named]
     batch = _prepare(cols, weights)
-    free = _SYMMETRIC_FREE if symmetric else HYDRO_NAMES
+    names = parameter_names(model)
+    full = np.array([1.0] * len(names))
+    held = {} if fixed is None else dict(fixed)
+    unknown = sorted(set(held) - set(free_names(model, symmetric)))
+    if unknown:
+        raise ValueError(
+            f"cannot fix {', '.join(unknown)}; valid ones are: "
+            f"{', '.join(free_names(model, symmetric))}"
+        )
+    for name, value in held.items():
+        if not (math.isfinite(float(value)) and float(value) >= 0.0):
+            raise ValueError(f"fixed {name} must be a finite value >= 0, got {value!r}")
+    free = tuple(n for n in free_names(model, symmetric) if n not in held)
     box = _default_bounds(l)
     if bounds is not None:
-        allowed = set(free)
-        unknown = sorted(set(bounds) - allowed)
-        if unknown:
+        bad = sorted(set(bounds) - set(free))
+        if bad:
             raise ValueError(
-                f"bounds for {', '.join(unknown)} are not free parameters here; "
+                f"bounds for {', '.join(bad)} are not free parameters here; "
                 f"valid ones are: {', '.join(free)}"
             )
         for name, pair in bounds.items():
-            lo, hi = (float(x) for x in pair)
-            if not 0.0 < lo < hi < math.inf:
+            lo_b, hi_b = (float(x) for x in pair)
+            if not 0.0 < lo_b < hi_b < math.inf:
                 raise ValueError(f"bounds for {name} must satisfy 0 < lo < hi, got {pair}")
-            box[name] = (lo, hi)
+            box[name] = (lo_b, hi_b)
     lo = np.log([box[n][0] for n in free])
     hi = np.log([box[n][1] for n in free])
-    column = [free.index(_TWINS.get(n, n)) for n in HYDRO_NAMES]
+    # each parameter's value: a free one's column of exp(z), or a held one
+    source = [twin_of(n, symmetric) for n in names]
+    for i, src in enumerate(source):
+        if src in held:
+            full[i] = float(held[src])
+    column = np.array([free.index(s) if s in free else -1 for s in source])
+    moving = column >= 0
     n_free, n_logs = len(free), len(cols)
     nu0 = batch.q0[:, 3:].ravel()
     if fit_initial_velocity:
         lo = np.concatenate([lo, nu0 - _NU0_RANGE])
         hi = np.concatenate([hi, nu0 + _NU0_RANGE])
+    tau = float(thrust_time_constant_s)
+    if not (math.isfinite(tau) and tau >= 0.0):
+        raise ValueError(f"thrust_time_constant_s must be >= 0 s, got {tau}")
 
-    def simulate(z: np.ndarray) -> np.ndarray:
-        """``z (P, n_free [+ 3 n_logs])``: log-parameters [, initial velocities] -> errors."""
-        values = np.exp(z[:, :n_free])[:, column]
-        start = z[:, n_free:] if fit_initial_velocity else np.broadcast_to(nu0, (len(z), nu0.size))
-        return _simulate(values, start.reshape(len(z), n_logs, 3), l, batch)
+    def velocities(z: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        """``z (P, n_free)`` log-parameters, ``starts (P, n_logs, 3)`` -> ``(P, rows, 3)``."""
+        values = np.broadcast_to(full, (len(z), len(names))).copy()
+        values[:, moving] = np.exp(z[:, column[moving]])
+        q0 = np.array(np.broadcast_to(batch.q0, (len(z), n_logs, 6)))
+        q0[..., 3:] = starts
+        try:
+            q = simulate(values, model, q0, batch.f, l, batch.dt, tau)
+        except ValueError:
+            # The explicit integrator diverged for some trial parameters (a stiff drag on a
+            # light hull): a huge, finite error, so that the trust region shrinks away from them.
+            return np.full((len(z), len(batch.target), 3), _DIVERGED)
+        return _errors(q[..., 3:], batch)
+
+    def start_of(z: np.ndarray) -> np.ndarray:
+        return (z[n_free:] if fit_initial_velocity else nu0).reshape(n_logs, 3)
 
     cache: dict[bytes, np.ndarray] = {}
 
     def fun(z: np.ndarray) -> np.ndarray:
-        res = simulate(z[None])[0]
+        res = (velocities(z[None, :n_free], start_of(z)[None])[0] * batch.sqrt_w).ravel()
         cache.clear()
         cache[z.tobytes()] = res
         return res
 
     def jac(z: np.ndarray) -> np.ndarray:
-        zs = z[None] + _FD_STEP * np.eye(len(z))
+        # One simulation: the base point, each log-parameter perturbed, and (for the initial
+        # velocities) each velocity component perturbed in every log at once: a log's start
+        # moves only its own rows, so 3 sets give all 3 n_logs columns.
+        p0, s0 = z[:n_free], start_of(z)
+        zs = [p0] + [p0 + _FD_STEP * e for e in np.eye(n_free)]
+        ss = [s0] * (n_free + 1)
+        if fit_initial_velocity:
+            for c in range(3):
+                s = s0.copy()
+                s[:, c] += _FD_STEP
+                zs.append(p0)
+                ss.append(s)
+        out = velocities(np.array(zs), np.array(ss)) * batch.sqrt_w
         base = cache.get(z.tobytes())
-        if base is None:
-            zs = np.vstack([z[None], zs])
-        out = simulate(zs)
-        if base is None:
-            base, out = out[0], out[1:]
-        return ((out - base) / _FD_STEP).T
+        base = out[0].ravel() if base is None else base
+        diff = (out[1:].reshape(len(zs) - 1, -1) - base) / _FD_STEP
+        jmat = np.zeros((base.size, len(z)))
+        jmat[:, :n_free] = diff[:n_free].T
+        if fit_initial_velocity:
+            rows3 = diff[n_free:].reshape(3, -1, 3)  # (component, rows, channel)
+            for i in range(n_logs):
+                a, b = batch.bounds[i], batch.bounds[i + 1]
+                for c in range(3):
+                    jmat[3 * a : 3 * b, n_free + 3 * i + c] = rows3[c, a:b].ravel()
+        return jmat
 
     z0 = 0.5 * (lo + hi)
-    sol = least_squares(
-        fun,
-        z0,
-        jac=jac,
-        bounds=(lo, hi),
-        method="trf",
-        x_scale=1.0,
-        xtol=1e-12,
-        ftol=1e-12,
-        gtol=1e-12,
-        max_nfev=200,
-    )
-    fitted = np.exp(sol.x[:n_free])[column]
-    out = {n: float(v) for n, v in zip(HYDRO_NAMES, fitted, strict=True)}
-    out["residual"] = float(np.dot(sol.fun, sol.fun))
+    if fit_initial_velocity:
+        z0[n_free:] = nu0
+    if not len(z0):  # everything held: only score the logs
+        x = z0
+        residual = fun(z0)
+        nfev = 1
+    else:
+        sol = least_squares(
+            fun,
+            z0,
+            jac=jac,
+            bounds=(lo, hi),
+            method="trf",
+            x_scale=1.0,
+            xtol=1e-12,
+            ftol=1e-12,
+            gtol=1e-12,
+            max_nfev=200,
+        )
+        x, residual, nfev = sol.x, sol.fun, sol.nfev
+    values = full.copy()
+    values[moving] = np.exp(x[column[moving]])
+    out: dict[str, Any] = {n: float(v) for n, v in zip(names, values, strict=True)}
+    out["residual"] = float(np.dot(residual, residual))
+    err = velocities(x[None, :n_free], start_of(x)[None])[0]
+    out["runs"] = _run_residuals([n for n, _ in named], err, batch)
+    out["nfev"] = int(nfev)
     return out
+
+
+def _poly(points: Mapping[float, Mapping[str, Any]], names: Sequence[str], order: int) -> dict:
+    if isinstance(order, bool) or int(order) != order or order < 0:
+        raise ValueError(f"order must be a non-negative integer, got {order!r}")
+    ls = np.array(sorted(float(k) for k in points))
+    if len(ls) < order + 1:
+        raise ValueError(f"a degree-{order} regression needs {order + 1} expansions, got {len(ls)}")
+    by_l = {float(k): v for k, v in points.items()}
+    coef = {}
+    for name in names:
+        missing = [x for x in ls if name not in by_l[x]]
+        if missing:
+            raise ValueError(f"the values at l = {missing[0]} m lack {name}")
+        y = np.array([float(by_l[x][name]) for x in ls])
+        coef[name] = np.polyfit(ls, y, int(order))
+    return coef
 
 
 def regress(points: Mapping[float, Mapping[str, float]], order: int = 2) -> TransBoatParams:
@@ -276,56 +333,120 @@ def regress(points: Mapping[float, Mapping[str, float]], order: int = 2) -> Tran
     ``points`` maps each expansion [m] to its stage-1 values (extra keys such as ``residual``
     are ignored). Coefficients are highest order first, as in Table II.
     """
-    if int(order) != order or order < 0:
-        raise ValueError(f"order must be a non-negative integer, got {order!r}")
-    ls = np.array(sorted(float(k) for k in points))
-    if len(ls) < order + 1:
-        raise ValueError(f"a degree-{order} regression needs {order + 1} expansions, got {len(ls)}")
-    by_l = {float(k): v for k, v in points.items()}
-    coef = {}
-    for name in HYDRO_NAMES:
-        missing = [x for x in ls if name not in by_l[x]]
-        if missing:
-            raise ValueError(f"the values at l = {missing[0]} m lack {name}")
-        y = np.array([float(by_l[x][name]) for x in ls])
-        coef[name] = np.polyfit(ls, y, int(order))
-    return TransBoatParams(**coef)
+    return TransBoatParams(**_poly(points, HYDRO_NAMES, order))
+
+
+def regress_drag(points: Mapping[float, Mapping[str, float]], order: int = 2) -> QuadraticDrag:
+    """Eq. (18) for the rich model's ``X_uu``, ``N_rr`` (a :class:`QuadraticDrag`)."""
+    return QuadraticDrag(**_poly(points, DRAG_NAMES, order))
 
 
 def identify(
-    logs_by_l: Mapping[float, Any], order: int = 2, symmetric: bool = True, **fit_kwargs: Any
+    logs_by_l: Mapping[float, Any],
+    order: int = 2,
+    symmetric: bool = True,
+    *,
+    model: str | ModelStructure = ModelStructure.PAPER,
+    **fit_kwargs: Any,
 ) -> tuple[TransBoatParams, dict[str, Any]]:
     """Both stages: :func:`fit_expansion` at each expansion, then :func:`regress`.
 
     ``logs_by_l`` maps expansion [m] to that expansion's logs (as :func:`fit_expansion` takes
     them; :func:`transboat_gym.sysid.manoeuvres.generate_set` makes this shape). ``fit_kwargs``
-    (``weights``, ``bounds``, ``fit_initial_velocity``) go to every :func:`fit_expansion`.
+    (``weights``, ``bounds``, ``fixed``, ``fit_initial_velocity``, ``thrust_time_constant_s``)
+    go to every :func:`fit_expansion`; ``fixed`` may also map a name to a function of ``l``.
 
-    Returns ``(params, report)``; ``report["points"]`` holds the stage-1 values per expansion
-    and ``report["regression_error"]`` the largest relative gap, per parameter, between the
-    regressed function and those values.
+    Returns ``(params, report)``; ``report["points"]`` holds the stage-1 values per expansion,
+    ``report["regression_error"]`` the largest relative gap, per parameter, between the
+    regressed function and those values, ``report["drag"]`` the regressed
+    :class:`QuadraticDrag` (``rich``; else ``None``) and ``report["thrust_time_constant_s"]``.
     """
-    unknown = sorted(set(fit_kwargs) - {"weights", "bounds", "fit_initial_velocity"})
+    model = ModelStructure.parse(model)
+    unknown = sorted(set(fit_kwargs) - set(_FIT_KWARGS))
     if unknown:
         raise ValueError(
-            f"unknown argument(s) {', '.join(unknown)}; "
-            "valid ones are: bounds, fit_initial_velocity, weights"
+            f"unknown argument(s) {', '.join(unknown)}; valid ones are: {', '.join(_FIT_KWARGS)}"
         )
-    points = {
-        float(l): fit_expansion(logs, l, symmetric=symmetric, **fit_kwargs)
-        for l, logs in logs_by_l.items()
-    }
+    fixed = fit_kwargs.pop("fixed", None) or {}
+    points = {}
+    for l, logs in logs_by_l.items():
+        held = {n: float(v(l)) if callable(v) else float(v) for n, v in fixed.items()}
+        points[float(l)] = fit_expansion(
+            logs, l, symmetric=symmetric, model=model, fixed=held, **fit_kwargs
+        )
     params = regress(points, order)
+    drag = None
+    if model is ModelStructure.RICH:
+        try:
+            drag = regress_drag(points, order)
+        except ValueError as e:
+            raise ValueError(f"the regressed drag is not physical: {e}") from None
     ls = np.array(sorted(points))
     h = params.hydro(ls)
     gaps = {
         n: float(np.max(np.abs(getattr(h, n) / [points[x][n] for x in ls] - 1.0)))
         for n in HYDRO_NAMES
     }
+    if drag is not None:
+        d = drag.at(ls)
+        for j, n in ((0, "X_uu"), (2, "N_rr")):
+            gaps[n] = float(np.max(np.abs(d[:, j] / [points[x][n] for x in ls] - 1.0)))
     report = {
+        "model": model.value,
         "points": points,
         "order": int(order),
         "symmetric": bool(symmetric),
         "regression_error": gaps,
+        "drag": drag,
+        "thrust_time_constant_s": float(
+            fit_kwargs.get("thrust_time_constant_s", DEFAULT_THRUST_TIME_CONSTANT_S)
+        )
+        if model is ModelStructure.RICH
+        else 0.0,
     }
     return params, report
+
+
+def validate(
+    logs_by_l: Mapping[float, Any],
+    params: TransBoatParams,
+    drag: QuadraticDrag | None = None,
+    thrust_time_constant_s: float = DEFAULT_THRUST_TIME_CONSTANT_S,
+) -> dict[str, Any]:
+    """Score parameter functions on logs they were not fitted on (held-out validation).
+
+    Each log is simulated from its logged initial state with its logged thrust: with the
+    paper's structure when ``drag`` is ``None``, else the rich one (the drag and the thrust
+    lag). Returns ``{"runs": {name: residuals}, "rms_speed", "rms_u", "rms_v", "rms_r"}``:
+    per log as in :func:`fit_expansion`'s ``runs`` (names prefixed ``"<l>/"``), and over all
+    rows of all logs.
+    """
+    model = ModelStructure.PAPER if drag is None else ModelStructure.RICH
+    runs: dict[str, dict[str, float]] = {}
+    errs = []
+    for l, logs in logs_by_l.items():
+        l = float(params.check_expansion(l, "l"))
+        named = _named(logs)
+        cols = [validate_log(log, name, l) for name, log in named]
+        batch = _prepare(cols, [1.0, 1.0, 1.0])
+        h = params.hydro(l)
+        values = [float(getattr(h, n)) for n in HYDRO_NAMES]
+        if drag is not None:
+            d = drag.at(l)
+            values += [float(d[0]), float(d[2])]
+        nu = simulate(
+            np.array([values]), model, batch.q0, batch.f, l, batch.dt, thrust_time_constant_s
+        )[..., 3:]
+        err = _errors(nu, batch)[0]
+        errs.append(err)
+        for name, r in _run_residuals([n for n, _ in named], err, batch).items():
+            runs[f"{l:g}/{name}"] = r
+    e = np.concatenate(errs)
+    rms = np.sqrt(np.mean(e**2, axis=0))
+    return {
+        "runs": runs,
+        "rms_speed": float(np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))),
+        "rms_u": float(rms[0]),
+        "rms_v": float(rms[1]),
+        "rms_r": float(rms[2]),
+    }

@@ -23,7 +23,9 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from ..dynamics.api import step
-from ..dynamics.params import TransBoatParams
+from ..dynamics.drag import QuadraticDrag
+from ..dynamics.params import HYDRO_NAMES, TransBoatParams
+from ..dynamics.thrusters import DEFAULT_THRUST_TIME_CONSTANT_S
 
 __all__ = [
     "COLUMNS",
@@ -68,28 +70,37 @@ def estimate_velocities(
 
     ``x, y`` and the unwrapped ``psi`` are each fitted, in a sliding window of ``window_s``
     seconds (an odd number of samples, at least ``polyorder + 2``), by a polynomial of degree
-    ``polyorder`` whose derivative at the centre is the rate; the window is assumed uniformly
-    sampled at the log's mean step, and the ends use the fit of the first/last full window.
+    ``polyorder`` whose derivative at the centre is the rate; the ends use the fit of the
+    first/last full window. Where frames are missing (steps off the median step by more than
+    1 %), the poses are first interpolated linearly onto a uniform grid of the median step,
+    smoothed there, and the rates read back at the log's own times.
     The inertial rates are rotated into the body frame with the smoothed heading,
     ``nu = R(psi)^T eta_dot`` (Eq. 8). Returns a new log; the input is not modified.
     """
     t = np.asarray(log["t"], dtype=np.float64)
-    dt = float(t[-1] - t[0]) / (len(t) - 1)
+    steps = np.diff(t)
+    dt = float(np.median(steps))
     n = max(round(window_s / dt) | 1, polyorder + 2 | 1)
     if n > len(t):
         raise ValueError(f"log of {len(t)} samples is shorter than the {n}-sample window")
-    psi = np.unwrap(np.asarray(log["psi"], dtype=np.float64))
+    poses = [np.asarray(log[k], dtype=np.float64) for k in ("x", "y")]
+    poses.append(np.unwrap(np.asarray(log["psi"], dtype=np.float64)))
+    uniform = bool(np.all(np.abs(steps - dt) <= 0.01 * dt))
+    grid = t if uniform else t[0] + dt * np.arange(round((t[-1] - t[0]) / dt) + 1)
+    if not uniform:  # dropped frames: smooth on a uniform grid, read back at the log's times
+        poses = [np.interp(grid, t, a) for a in poses]
 
     def sg(a: np.ndarray, deriv: int) -> np.ndarray:
-        return savgol_filter(a, n, polyorder, deriv=deriv, delta=dt, mode="interp")
+        out = savgol_filter(a, n, polyorder, deriv=deriv, delta=dt, mode="interp")
+        return out if uniform else np.interp(t, grid, out)
 
-    xd, yd = sg(np.asarray(log["x"], dtype=np.float64), 1), sg(np.asarray(log["y"]), 1)
-    ps = sg(psi, 0)
+    xd, yd = sg(poses[0], 1), sg(poses[1], 1)
+    ps = sg(poses[2], 0)
     c, s = np.cos(ps), np.sin(ps)
     out = {k: np.array(v, dtype=np.float64) for k, v in log.items()}
     out["u"] = c * xd + s * yd
     out["v"] = -s * xd + c * yd
-    out["r"] = sg(psi, 1)
+    out["r"] = sg(poses[2], 1)
     return out
 
 
@@ -101,8 +112,15 @@ def synthetic_log(
     rate_hz: float = 120.0,
     rng: np.random.Generator | None = None,
     noise: tuple[float, float] | None = None,
+    *,
+    drag: QuadraticDrag | None = None,
+    thrust_time_constant_s: float = DEFAULT_THRUST_TIME_CONSTANT_S,
 ) -> dict[str, np.ndarray]:
     """One take simulated with :func:`transboat_gym.dynamics.step` from rest at the origin.
+
+    With ``drag``, the take is simulated with the rich structure instead
+    (:mod:`.models`: + quadratic drag, thrust lag ``thrust_time_constant_s``), and its first
+    row logs zero thrust: the thrusters are switched on at ``t = 0`` and their lag shows.
 
     Args:
         params: the model to generate with; l: expansion [m]; kind: ``"straight"``,
@@ -125,14 +143,31 @@ def synthetic_log(
     n = round(duration_s * rate_hz) + 1
     dt = 1.0 / rate_hz
     f = np.array(THRUST_PATTERNS_N[kind])
-    q = np.zeros((n, 6))
-    for k in range(1, n):
-        q[k] = step(q[k - 1], f, l, dt, params)
+    forces = np.broadcast_to(f, (n, 4)).copy()
+    if drag is None:
+        q = np.zeros((n, 6))
+        for k in range(1, n):
+            q[k] = step(q[k - 1], f, l, dt, params)
+    else:
+        from .models import ModelStructure, simulate  # models imports this module's neighbours
+
+        forces[0] = 0.0
+        h, d = params.hydro(l), drag.at(l)
+        values = np.array([[*(float(getattr(h, n)) for n in HYDRO_NAMES), d[0], d[2]]])
+        q = simulate(
+            values,
+            ModelStructure.RICH,
+            np.zeros((1, 6)),
+            forces[:-1, None],
+            l,
+            dt,
+            thrust_time_constant_s,
+        )[:, 0, 0]
     log = {"t": np.arange(n) * dt}
     for i, name in enumerate(("x", "y", "psi", "u", "v", "r")):
         log[name] = q[:, i].copy()
     for i in range(4):
-        log[f"f{i + 1}"] = np.full(n, f[i])
+        log[f"f{i + 1}"] = forces[:, i].copy()
     log["l"] = np.full(n, l)
     if noise is not None:
         if not isinstance(rng, np.random.Generator):
@@ -155,12 +190,15 @@ def generate_set(
     duration_s: float = 8.0,
     rate_hz: float = 120.0,
     noise: tuple[float, float] | None = None,
+    drag: QuadraticDrag | None = None,
 ) -> dict[float, dict[str, dict[str, np.ndarray]]]:
     """The three takes at each expansion: ``{l: {"straight": log, "circle": log, "spin": log}}``,
-    the input :func:`transboat_gym.sysid.fit.identify` takes."""
+    the input :func:`transboat_gym.sysid.fit.identify` takes (``drag``: the rich structure)."""
     return {
         float(l): {
-            m.value: synthetic_log(params, l, m, duration_s, rate_hz, rng=rng, noise=noise)
+            m.value: synthetic_log(
+                params, l, m, duration_s, rate_hz, rng=rng, noise=noise, drag=drag
+            )
             for m in Manoeuvre
         }
         for l in expansions

@@ -14,6 +14,7 @@ Rightward ``+v`` (starboard), Clockwise spins ``+r``.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from collections.abc import Sequence
@@ -27,18 +28,35 @@ from .manoeuvres import COLUMNS, estimate_velocities
 __all__ = [
     "FRAME_RATE_HZ",
     "HEADER_LINES",
+    "MAX_SPEED",
+    "MAX_TILT_RAD",
+    "MAX_YAW_RATE",
     "commands_to_forces",
+    "level_frames",
     "parse_commands",
     "parse_extension",
     "planar_state",
     "read_motive_csv",
     "read_take",
+    "tracked_frames",
+    "unflip_heading",
 ]
 
 #: Motive's capture rate in the lab [Hz].
 FRAME_RATE_HZ = 120.0
 #: Header lines before the first frame of a Motive CSV export.
 HEADER_LINES = 7
+
+#: Fastest plausible yaw rate [rad/s]: a heading change faster than this between two frames is
+#: a mis-tracked frame (Motive flipping the rigid body by 90 or 180 deg), not the boat.
+MAX_YAW_RATE = 10.0
+#: Largest plausible tilt of the rigid body from level [rad] (20 deg).
+MAX_TILT_RAD = math.radians(20.0)
+#: Fastest plausible speed [m/s] (the boat's top speed is about 0.6 m/s).
+MAX_SPEED = 2.0
+_YAW_SLACK = 0.1  # [rad] allowed on top of the rate limit (marker noise)
+_POS_SLACK = 0.01  # [m]
+_FLIP_RAD = 0.5  # [rad] a heading change between two frames beyond this is a flip
 
 _COMMANDS = re.compile(r"PWM1_(\d+)_PWM2_(\d+)_PWM3_(\d+)_PWM4_(\d+)$")
 _EXTENSION = re.compile(r"Extension_(\d+)$")
@@ -106,6 +124,56 @@ def planar_state(raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t, np.stack([X, Z, psi], axis=-1)
 
 
+def level_frames(raw: np.ndarray, max_tilt_rad: float = MAX_TILT_RAD) -> np.ndarray:
+    """``(n,)`` bool: frames of :func:`read_take` whose rigid body is within ``max_tilt_rad``
+    of level. The boat rolls and pitches a few degrees at most; Motive's mis-solved frames in
+    the lab's takes are tilted by tens of degrees (its local up axis ``Y`` leaves the
+    vertical), and their heading is meaningless."""
+    qx, qz = raw[:, 1], raw[:, 3]
+    cos_tilt = 1.0 - 2.0 * (qx * qx + qz * qz)  # world-Y component of the body's local Y
+    return cos_tilt >= math.cos(max_tilt_rad)
+
+
+def unflip_heading(psi: np.ndarray) -> np.ndarray:
+    """The heading with Motive's flips undone: a change of more than 0.5 rad between two
+    frames (impossible at 120 Hz for a boat turning at most ~2.5 rad/s) is a flip of the
+    rigid-body solution by a multiple of 90 deg, subtracted from that frame on (and added
+    back when it flips back). The first frame is taken as right. Returns an unwrapped copy."""
+    d = np.diff(psi)
+    d = (d + np.pi) % (2.0 * np.pi) - np.pi
+    flips = np.where(np.abs(d) > _FLIP_RAD, np.round(d / (0.5 * np.pi)) * 0.5 * np.pi, 0.0)
+    return psi[0] + np.concatenate([[0.0], np.cumsum(d - flips)])
+
+
+def tracked_frames(
+    t: np.ndarray,
+    eta: np.ndarray,
+    max_speed: float = MAX_SPEED,
+    max_yaw_rate: float = MAX_YAW_RATE,
+) -> np.ndarray:
+    """``(n,)`` bool: the frames whose pose is consistent with the last consistent one.
+
+    Motive sometimes solves the rigid body turned by 90 or 180 deg, or displaced, for a few
+    frames (seen in the lab's takes: heading jumps of +-1.57 and +-3.13 rad and position jumps
+    of up to 0.55 m between frames 1/120 s apart). A frame is kept when its heading (wrapped)
+    and position lie within ``max_yaw_rate`` resp. ``max_speed`` times the time since the last
+    kept frame (plus 0.1 rad, 1 cm of slack) of that frame's; the first frame is taken as good.
+    """
+    keep = np.ones(len(t), dtype=bool)
+    ref_t, ref = t[0], eta[0].copy()
+    for k in range(1, len(t)):
+        gap = t[k] - ref_t
+        d = (eta[k, 2] - ref[2] + np.pi) % (2.0 * np.pi) - np.pi
+        moved = math.hypot(eta[k, 0] - ref[0], eta[k, 1] - ref[1])
+        if abs(d) <= max_yaw_rate * gap + _YAW_SLACK and moved <= max_speed * gap + _POS_SLACK:
+            ref_t = t[k]
+            ref[:2] = eta[k, :2]
+            ref[2] += d
+        else:
+            keep[k] = False
+    return keep
+
+
 def read_motive_csv(
     path: str | os.PathLike[str],
     commands: Sequence[int] | None = None,
@@ -121,7 +189,9 @@ def read_motive_csv(
         l: the expansion [m]; ``None``: from the nearest ``Extension_<cm>`` folder above it.
 
     ``u, v, r`` come from :func:`.manoeuvres.estimate_velocities` (which assumes the frames
-    uniformly sampled; frames with a missing value are dropped first).
+    uniformly sampled; frames with a missing value, and mis-tracked frames
+    (tilted, :func:`level_frames`; jumping, :func:`tracked_frames`), are dropped first, and
+    the heading's flips undone, :func:`unflip_heading`).
     """
     path = Path(path)
     parents = path.parent.parts[::-1]
@@ -134,7 +204,14 @@ def read_motive_csv(
         if l is None:
             raise ValueError(f"{path}: no Extension_<cm> folder; pass l=")
     f = commands_to_forces(commands)
-    t, eta = planar_state(read_take(path))
+    raw = read_take(path)
+    raw = raw[level_frames(raw)]
+    if len(raw) == 0:
+        raise ValueError(f"{path}: no frame with the rigid body level")
+    t, eta = planar_state(raw)
+    eta[:, 2] = unflip_heading(eta[:, 2])
+    good = tracked_frames(t, eta)
+    t, eta = t[good], eta[good]
     n = len(t)
     log = {
         "t": t,

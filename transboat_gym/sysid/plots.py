@@ -1,0 +1,106 @@
+"""Figures like the paper's Fig. 8: residual errors per test, identified points, fitted curves.
+
+matplotlib with the Agg backend (no display needed); imported only when plots are asked for.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..dynamics.params import HYDRO_NAMES, PAPER_PARAMS, TransBoatParams
+from .models import DRAG_NAMES
+
+__all__ = ["plot_identification"]
+
+
+def _pyplot() -> Any:
+    try:
+        import matplotlib
+    except ImportError:  # pragma: no cover - the sysid extra installs it
+        raise ValueError("plots need matplotlib (pip install transboat-gym[sysid])") from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, path: Path) -> None:
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, path)
+
+
+def plot_identification(
+    params: TransBoatParams,
+    report: Mapping[str, Any],
+    out_dir: str | os.PathLike[str],
+    prefix: str = "sysid",
+    reference: TransBoatParams | None = PAPER_PARAMS,
+) -> list[Path]:
+    """Write ``<prefix>_residuals.png`` (RMS velocity error of every run, by expansion: Fig. 8's
+    residual panel) and ``<prefix>_parameters.png`` (the stage-1 points and the regressed
+    curves of every parameter, with ``reference``'s curves, Table II by default, dashed).
+    Returns the paths written."""
+    plt = _pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    points = dict(sorted(report["points"].items()))
+    paths = []
+
+    fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    labels, xs, k = [], [], 0
+    for l, v in points.items():
+        runs = v["runs"]
+        x = np.arange(k, k + len(runs))
+        for ax, key, unit in zip(
+            axes, ("rms_u", "rms_v", "rms_r"), ("u [m/s]", "v [m/s]", "r [rad/s]"), strict=True
+        ):
+            ax.bar(x, [r[key] for r in runs.values()], label=f"l = {l:g} m")
+            ax.set_ylabel(f"RMS error {unit}")
+        xs.append(x.mean())
+        labels.append(f"{l:g}")
+        k += len(runs) + 1
+    axes[-1].set_xticks(xs, labels)
+    axes[-1].set_xlabel("runs, grouped by expansion l [m]")
+    axes[0].set_title(f"Residual errors per run ({report['model']} model)")
+    fig.tight_layout()
+    paths.append(out / f"{prefix}_residuals.png")
+    _save(fig, paths[-1])
+    plt.close(fig)
+
+    drag = report.get("drag")
+    names = list(
+        dict.fromkeys(n for n in HYDRO_NAMES if not (report["symmetric"] and n in ("m2", "Yv")))
+    )
+    if drag is not None:
+        names += list(DRAG_NAMES)
+    cols = 4 if len(names) > 6 else 3
+    rows = -(-len(names) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.0 * rows), squeeze=False)
+    ls = np.array(list(points))
+    grid = np.linspace(params.l_min_m, params.l_max_m, 101)
+    for ax, n in zip(axes.ravel(), names, strict=False):
+        ax.plot(ls, [points[x][n] for x in ls], "o", label="identified")
+        if n in DRAG_NAMES:
+            curve = drag.at(grid)[:, 0 if n == "X_uu" else 2]
+        else:
+            curve = getattr(params.hydro(grid), n)
+        ax.plot(grid, curve, "-", label="fitted, Eq. (18)")
+        if reference is not None and n in HYDRO_NAMES:
+            ax.plot(grid, getattr(reference.hydro(grid), n), "--", label="Table II")
+        ax.set_title(n)
+        ax.set_xlabel("l [m]")
+    for ax in axes.ravel()[len(names) :]:
+        ax.axis("off")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(f"Identified parameters ({report['model']} model)")
+    fig.tight_layout()
+    paths.append(out / f"{prefix}_parameters.png")
+    _save(fig, paths[-1])
+    plt.close(fig)
+    return paths
