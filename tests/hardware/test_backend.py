@@ -1,0 +1,188 @@
+"""The hardware backend through the digital twin: closed loop, faults, shutdown, parity."""
+
+from __future__ import annotations
+
+import time
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import transboat_gym  # noqa: F401  (registers the ids)
+from transboat_gym.backends import SimBackend, attach_backend, make_hardware_env
+from transboat_gym.backends.hardware import HardwareFault
+from transboat_gym.backends.hardware.log import read_events
+from transboat_gym.sysid.logs import read_log
+
+from .conftest import need_hw_extra, wait_for
+
+need_hw_extra()
+from transboat_gym.backends.hardware.twin import DigitalTwin  # noqa: E402
+
+pytestmark = pytest.mark.timeout(30)
+PUSH = np.array([0.0, 0.3, 0.0, 0.3], dtype=np.float32)  # surge forward, ~5 N per thruster
+NEUTRAL = (1500,) * 4
+
+
+def test_sim_backend_through_the_env_equals_the_env():
+    plain = gym.make("TransBoat/Tracking-v0", trajectory="square")
+    routed = attach_backend(
+        gym.make("TransBoat/Tracking-v0", trajectory="square"), SimBackend(dt=0.1)
+    )
+    o1, _ = plain.reset(seed=3)
+    o2, _ = routed.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        a = rng.uniform(-1, 1, 4).astype(np.float32)
+        o1, r1, *_, i1 = plain.step(a)
+        o2, r2, *_, i2 = routed.step(a)
+        assert np.allclose(i1["q"], i2["q"], rtol=0, atol=1e-9)
+        assert np.allclose(o1, o2, atol=1e-5) and abs(r1 - r2) < 1e-6
+    routed.close()
+
+
+@pytest.fixture
+def rig(tmp_path):
+    """A twin in real time (time_scale 1) and the tracking env on it, pushing forward."""
+    twin = DigitalTwin(time_scale=1.0)
+    log = tmp_path / "run.jsonl"
+    env = make_hardware_env(
+        "TransBoat/Tracking-v0", twin.config(log=log), trajectory="square", reset_noise_m=0.0
+    )
+    env.reset(seed=0)
+    for _ in range(12):  # the identification reader wants >= 10 samples
+        env.step(PUSH)
+    assert twin.thruster_board.pulse_us != NEUTRAL
+    yield twin, env, log
+    env.close()
+    twin.close()
+
+
+def _fault_then_neutral(twin, env, t_fault, bound_s, fault):
+    board = twin.thruster_board
+    assert wait_for(lambda: board.pulse_us == NEUTRAL, bound_s + 1.0)
+    dt = board.time_to_neutral(t_fault)
+    assert dt is not None and dt < bound_s, f"neutral after {dt:.3f} s, bound {bound_s} s"
+    with pytest.raises(HardwareFault, match=fault) as e:
+        for _ in range(5):
+            env.step(PUSH)
+    assert "neutral" in str(e.value)
+    return dt
+
+
+def _log_intact(log):
+    cols = read_log(log)
+    assert len(cols["t"]) >= 4 and np.isfinite(cols["x"]).all()
+    kinds = {e["kind"] for e in read_events(log)}
+    assert {"tx", "rx", "pose", "fault"} <= kinds
+
+
+def test_policy_stops_calling_step(rig):
+    twin, env, log = rig
+    for _ in range(2):  # every time: trip, re-arm by reset, trip again
+        t = time.monotonic()
+        time.sleep(0.6)
+        # 3 control periods (0.3 s) + one sender period (20 ms) + 130 ms slack
+        _fault_then_neutral(twin, env, t, 0.3 + 0.15, "step_timeout")
+        env.reset()
+        for _ in range(3):
+            env.step(PUSH)
+    _log_intact(log)
+
+
+def test_frozen_mocap_stream(rig):
+    twin, env, log = rig
+    twin.motive.frozen = True
+    t = time.monotonic()
+    _fault_then_neutral(twin, env, t, 0.1 + 0.15, "pose_stale")  # stale_s + slack
+    with pytest.raises(HardwareFault, match="pose_stale"):
+        env.reset()  # no pose: cannot re-arm
+    assert twin.thruster_board.pulse_us == NEUTRAL  # still neutral: nothing re-armed it
+    _log_intact(log)
+
+
+def test_pulled_cable(rig):
+    twin, env, log = rig
+    t = time.monotonic()
+    twin.thruster_board.pull_cable()
+    # the board cannot hear the host any more: its own 250 ms watchdog (+100 ms slack)
+    _fault_then_neutral(twin, env, t, 0.25 + 0.1, "link")
+    _log_intact(log)
+
+
+def test_corrupted_crc_from_the_board(rig):
+    twin, env, log = rig
+    twin.thruster_board.corrupt_tx = True
+    t = time.monotonic()
+    # no valid telemetry for link_timeout (0.15 s) -> host trips, sends neutral (+150 ms slack)
+    _fault_then_neutral(twin, env, t, 0.15 + 0.15, "link")
+    _log_intact(log)
+
+
+def test_garbage_bytes_are_survived(rig):
+    twin, env, log = rig
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        twin.thruster_board.inject(rng.integers(0, 256, 64, dtype=np.uint8).tobytes())
+        env.step(PUSH)  # no fault: garbage is dropped, the next frames get through
+    assert env.unwrapped.core.backend.thrusters.decoder.errors > 0
+    assert twin.thruster_board.pulse_us != NEUTRAL
+    env.close()
+    assert wait_for(lambda: twin.thruster_board.pulse_us == NEUTRAL, 0.5)
+    assert not twin.thruster_board.armed  # close() disarmed it
+    _log_intact_no_fault(log)
+
+
+def _log_intact_no_fault(log):
+    cols = read_log(log)
+    assert len(cols["t"]) >= 10
+
+
+def test_context_manager_neutral_and_disarm(tmp_path):
+    with DigitalTwin() as twin:
+        with make_hardware_env("TransBoat/Tracking-v0", twin.config()) as env:
+            env.reset(seed=0)
+            env.step(PUSH)
+            env.step(PUSH)
+            assert twin.thruster_board.armed
+        assert wait_for(lambda: not twin.thruster_board.armed, 0.5)
+        assert twin.thruster_board.pulse_us == NEUTRAL
+        assert not twin.servo_board.armed
+
+
+def test_bad_config_lists_valid_keys():
+    with pytest.raises(ValueError, match="valid ones are"):
+        make_hardware_env("TransBoat/Tracking-v0", {"thrusterz": {}})
+    with pytest.raises(ValueError, match="unknown key"):
+        make_hardware_env("TransBoat/Tracking-v0", {"safety": {"rate": 5}})
+
+
+@pytest.mark.timeout(40)
+def test_pid_tracks_the_square_through_the_twin():
+    """One lap of the 3 m square (80 s at 0.15 m/s) at time_scale 8 (10 s of wall time):
+    the MAE over t in [10, 80] s within 20x the pure simulation's and below 3 cm (measured:
+    8.6 mm against 1.0 mm; the twin adds the Motive filter's lag, integer pulse widths and
+    the scheduling jitter of a scaled clock)."""
+    import baselines
+
+    def run(env, steps=800):
+        pid = baselines.PID(env)
+        obs, info = env.reset(seed=0)
+        state, errs = None, []
+        for k in range(steps):
+            a, state = pid.predict(obs, state, episode_start=np.array([k == 0]))
+            obs, _, term, _, info = env.step(a)
+            assert not term
+            errs.append(info["position_error_m"])
+        return float(np.mean(errs[100:]))
+
+    sim = gym.make("TransBoat/Tracking-v0", trajectory="square")
+    q0 = sim.reset(seed=0)[1]["q"]
+    sim_mae = run(sim)
+    with DigitalTwin(q0=q0, time_scale=8.0) as twin:
+        env = make_hardware_env("TransBoat/Tracking-v0", twin.config(), trajectory="square")
+        try:
+            twin_mae = run(env)
+        finally:
+            env.close()
+    assert twin_mae < min(20 * sim_mae, 0.03), (twin_mae, sim_mae)

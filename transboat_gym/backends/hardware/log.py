@@ -1,0 +1,125 @@
+"""The run log: every command and measurement, timestamped, as JSON lines; and its replay.
+
+Two files per run:
+
+* ``<name>.jsonl``, one sample per control step, in the hardware format the
+  identification tool reads (``transboat_gym.sysid.logs.read_log``): a header
+  ``{"format": "transboat-log", "version": 1, ...}``, then objects with ``t, x, y, psi, u, v,
+  r`` (the measured state), ``f`` (the four applied forces [N]), ``l`` [m], and what else the
+  step had (``cmd_f``, ``pulse_us``, ``angle_cdeg``, ``magnet``, ``faults``).
+* ``<name>.events.jsonl``: every frame sent and received, every pose, every fault, with its
+  monotonic time ``t`` [s] since the run opened.
+
+Each line is written by one ``os.write`` on an ``O_APPEND`` descriptor and flushed (samples are
+also ``fsync``-ed), so a crash can lose at most the line being written; :func:`read_samples`
+drops a torn last line and says so.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...sysid.logs import HARDWARE_FORMAT
+
+__all__ = ["RunLog", "events_path", "read_events", "read_samples"]
+
+
+def events_path(path: str | os.PathLike[str]) -> Path:
+    p = Path(path)
+    return p.with_name(p.stem + ".events.jsonl")
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (np.floating, np.integer, np.bool_)):
+        return v.item()
+    if isinstance(v, (tuple, list)):
+        return [_plain(x) for x in v]
+    return v
+
+
+class RunLog:
+    """Append-only run log (thread-safe). ``t`` of each record: seconds since it opened."""
+
+    def __init__(self, path: str | os.PathLike[str], **header: Any) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND
+        self._fd = os.open(self.path, flags, 0o644)
+        self._efd = os.open(events_path(self.path), flags, 0o644)
+        self._lock = threading.Lock()
+        self.t0 = time.monotonic()
+        self._last_t = -1.0
+        self.closed = False
+        if os.fstat(self._fd).st_size == 0:
+            head = {"format": HARDWARE_FORMAT, "version": 1, "wall_time": time.time(), **header}
+            self._write(self._fd, head, sync=True)
+
+    def now(self) -> float:
+        return time.monotonic() - self.t0
+
+    def _write(self, fd: int, obj: dict[str, Any], sync: bool) -> None:
+        line = (json.dumps({k: _plain(v) for k, v in obj.items()}) + "\n").encode()
+        with self._lock:
+            if self.closed:
+                return
+            os.write(fd, line)
+            if sync:
+                os.fsync(fd)
+
+    def sample(self, q: np.ndarray, f: np.ndarray, l: float, **extra: Any) -> None:
+        """One control step: measured ``q (6,)``, applied forces ``f (4,)`` [N], ``l`` [m]."""
+        t = self.now()
+        if t <= self._last_t:  # the reader needs strictly increasing time
+            t = self._last_t + 1e-6
+        self._last_t = t
+        x, y, psi, u, v, r = (float(a) for a in q)
+        rec = {"t": t, "x": x, "y": y, "psi": psi, "u": u, "v": v, "r": r}
+        rec.update(f=[float(a) for a in f], l=float(l), **extra)
+        self._write(self._fd, rec, sync=True)
+
+    def event(self, kind: str, **fields: Any) -> None:
+        self._write(self._efd, {"t": self.now(), "kind": kind, **fields}, sync=False)
+
+    def close(self) -> None:
+        with self._lock:
+            if self.closed:
+                return
+            self.closed = True
+            for fd in (self._fd, self._efd):
+                try:
+                    os.fsync(fd)
+                except OSError:
+                    pass
+                os.close(fd)
+
+
+def _read_lines(path: Path) -> Iterator[dict[str, Any]]:
+    with open(path, encoding="utf-8") as fh:
+        lines = fh.readlines()
+    for i, line in enumerate(lines):
+        try:
+            yield json.loads(line)
+        except json.JSONDecodeError:
+            if i == len(lines) - 1 and not line.endswith("\n"):
+                return  # a line torn by a crash: everything before it stands
+            raise ValueError(f"{path}: line {i + 1} is not JSON") from None
+
+
+def read_samples(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """The samples of a run log (header skipped)."""
+    return [r for r in _read_lines(Path(path)) if "format" not in r]
+
+
+def read_events(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """The events beside a run log."""
+    return list(_read_lines(events_path(path)))

@@ -1,0 +1,253 @@
+"""The boat's pose from OptiTrack Motive over NatNet (the ``natnet`` client), and a fake Motive
+server on 127.0.0.1 for tests.
+
+Frames: Motive streams the rigid body's position and quaternion in its Y-up frame; the
+conversion to our z-down pool frame is :func:`transboat_gym.sysid.motive.planar_state`, the one
+the identification tool uses on the lab's recordings (``x, y`` = Motive ``X, Z``; the heading of
+the body's local ``+Z`` axis from ``X`` toward ``Z``). Velocities come from an alpha-beta filter
+on ``x, y`` and the unwrapped heading, rotated into the body frame (Eq. 8).
+
+Faults: no valid frame for ``stale_s`` (a frozen stream or a dead network) is ``pose_stale``; a
+frame whose rigid body has ``tracking_valid`` false is ``tracking_lost``.
+
+:class:`FakeMotive` speaks enough NatNet 3.1 (``NAT_CONNECT`` -> ``NAT_SERVERINFO``, then
+``NAT_FRAMEOFDATA`` with one rigid body) for the real ``natnet.NatNetClient`` to parse it:
+unicast, to the address the client's connect and keep-alives come from.
+"""
+
+from __future__ import annotations
+
+import math
+import socket
+import struct
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...sysid.motive import planar_state
+
+__all__ = ["FakeMotive", "MocapClient", "MocapConfig", "PoseFilter", "pose_to_motive"]
+
+NAT_CONNECT, NAT_SERVERINFO, NAT_FRAMEOFDATA = 0, 1, 7
+_PROTOCOL = (3, 1, 0, 0)
+
+
+@dataclass(frozen=True)
+class MocapConfig:
+    """Where Motive is. ``multicast=None`` selects unicast."""
+
+    server: str = "127.0.0.1"
+    local: str = "127.0.0.1"
+    multicast: str | None = "239.255.42.99"
+    command_port: int = 1510
+    data_port: int = 1511
+    rigid_body_id: int = 1
+    stale_s: float = 0.1
+    connect_timeout_s: float = 3.0
+    alpha: float = 0.5
+    beta: float = 0.1
+    time_scale: float = 1.0  # > 1 only in the digital twin: the pose's clock runs this much faster
+
+
+class PoseFilter:
+    """Alpha-beta filter on ``[x, y, psi]`` (psi unwrapped); :meth:`update` returns
+    ``q (6,)`` with the body-frame velocities."""
+
+    def __init__(self, alpha: float = 0.5, beta: float = 0.1) -> None:
+        if not (0 < alpha <= 1 and 0 <= beta <= 2):
+            raise ValueError(f"need 0 < alpha <= 1 and 0 <= beta <= 2, got {alpha}, {beta}")
+        self.alpha, self.beta = alpha, beta
+        self._x: np.ndarray | None = None
+        self._v = np.zeros(3)
+        self._t = 0.0
+
+    def update(self, t: float, eta: np.ndarray) -> np.ndarray:
+        eta = np.asarray(eta, dtype=np.float64).copy()
+        if self._x is None:
+            self._x, self._t = eta, t
+        else:
+            eta[2] = self._x[2] + (eta[2] - self._x[2] + math.pi) % (2 * math.pi) - math.pi
+            dt = t - self._t
+            if dt > 0:
+                pred = self._x + self._v * dt
+                res = eta - pred
+                self._x = pred + self.alpha * res
+                self._v = self._v + self.beta * res / dt
+                self._t = t
+        c, s = math.cos(self._x[2]), math.sin(self._x[2])
+        xd, yd, r = self._v
+        return np.array([*self._x, c * xd + s * yd, -s * xd + c * yd, r])
+
+
+def pose_to_motive(x: float, y: float, psi: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Our ``(x, y, psi)`` as Motive's position ``(X, Y, Z)`` and quaternion ``(qx, qy, qz, qw)``
+    of a level rigid body (the inverse of ``planar_state``: a rotation about Motive's ``-Y``
+    by ``psi - pi/2`` takes the body's ``+Z`` to heading ``psi``)."""
+    # planar_state: heading = atan2(1 - 2(qx^2 + qy^2), 2(qx qz + qw qy)); for a rotation
+    # about Y by angle a: qy = sin(a/2), qw = cos(a/2) -> heading = atan2(cos a, sin a) = pi/2 - a
+    a = math.pi / 2 - psi
+    return (x, 0.0, y), (0.0, math.sin(a / 2), 0.0, math.cos(a / 2))
+
+
+class MocapClient:
+    """Latest pose of one rigid body. ``on_pose(t, q)`` is called for each valid frame."""
+
+    def __init__(
+        self, config: MocapConfig, on_pose: Callable[[float, np.ndarray], None] | None = None
+    ) -> None:
+        import natnet  # the hw extra
+
+        self.config = config
+        self._filter = PoseFilter(config.alpha, config.beta)
+        self._lock = threading.Lock()
+        self._on_pose = on_pose
+        self.q: np.ndarray | None = None
+        self.t_valid = -math.inf
+        self.tracking_valid = True
+        self.frames = 0
+        self._client = natnet.NatNetClient(
+            server_ip_address=config.server,
+            local_ip_address=config.local,
+            multicast_address=config.multicast or "239.255.42.99",
+            command_port=config.command_port,
+            data_port=config.data_port,
+            use_multicast=config.multicast is not None,
+        )
+        self._client.on_data_frame_received_event.handlers.append(self._frame)
+        try:
+            self._client.connect(timeout=config.connect_timeout_s)
+        except TimeoutError:
+            raise TimeoutError(
+                f"no NatNet server answered at {config.server}:{config.command_port} within "
+                f"{config.connect_timeout_s} s (is Motive streaming?)"
+            ) from None
+        self._client.run_async()
+
+    def _frame(self, frame: object) -> None:
+        now = time.monotonic()
+        for rb in getattr(frame, "rigid_bodies", None) or ():
+            if rb.id_num != self.config.rigid_body_id:
+                continue
+            with self._lock:
+                self.frames += 1
+                valid = rb.tracking_valid is not False
+                self.tracking_valid = valid
+                if not valid:
+                    return
+                raw = np.array([[now, *rb.rot, *rb.pos]])
+                _, eta = planar_state(raw)
+                self.q = self._filter.update(now * self.config.time_scale, eta[0])
+                self.t_valid = now
+                q = self.q.copy()
+            if self._on_pose is not None:
+                self._on_pose(now, q)
+
+    def fault(self, now: float | None = None) -> tuple[str, str] | None:
+        """``(fault, detail)`` or ``None``: ``tracking_lost`` or ``pose_stale``."""
+        now = time.monotonic() if now is None else now
+        with self._lock:
+            if not self.tracking_valid:
+                return (
+                    "tracking_lost",
+                    f"Motive reports rigid body {self.config.rigid_body_id} lost",
+                )
+            age = now - self.t_valid
+        if age > self.config.stale_s:
+            what = "no pose yet" if math.isinf(age) else f"last valid pose {age:.3f} s ago"
+            return "pose_stale", f"{what} (limit {self.config.stale_s} s)"
+        return None
+
+    def latest(self) -> np.ndarray | None:
+        with self._lock:
+            return None if self.q is None else self.q.copy()
+
+    def close(self) -> None:
+        self._client.shutdown()
+
+
+class FakeMotive:
+    """A NatNet 3.1 server on ``127.0.0.1``: streams ``pose_fn() -> (x, y, psi)`` at ``rate_hz``.
+
+    ``frozen`` stops the stream (a hung Motive); ``tracking_valid = False`` flags the body lost.
+    """
+
+    def __init__(
+        self,
+        pose_fn: Callable[[], tuple[float, float, float]],
+        rate_hz: float = 120.0,
+        rigid_body_id: int = 1,
+    ) -> None:
+        self.pose_fn = pose_fn
+        self.period = 1.0 / rate_hz
+        self.rigid_body_id = rigid_body_id
+        self.frozen = False
+        self.tracking_valid = True
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock.bind(("127.0.0.1", 0))
+        self._sock.settimeout(0.0)
+        self.command_port = self._sock.getsockname()[1]
+        self._client: tuple[str, int] | None = None
+        self._frame = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="fake-motive", daemon=True)
+        self._thread.start()
+
+    def config(self, **overrides: object) -> MocapConfig:
+        """The client configuration that reaches this server (unicast)."""
+        return MocapConfig(
+            server="127.0.0.1", local="127.0.0.1", multicast=None,
+            command_port=self.command_port, rigid_body_id=self.rigid_body_id, **overrides,
+        )  # fmt: skip
+
+    @staticmethod
+    def _packet(message_id: int, body: bytes) -> bytes:
+        return struct.pack("<HH", message_id, len(body)) + body
+
+    def _server_info(self) -> bytes:
+        name = b"FakeMotive".ljust(256, b"\0")
+        return self._packet(NAT_SERVERINFO, name + bytes([3, 1, 0, 0]) + bytes(_PROTOCOL))
+
+    def _data_frame(self, x: float, y: float, psi: float) -> bytes:
+        pos, rot = pose_to_motive(x, y, psi)
+        self._frame += 1
+        body = struct.pack("<III", self._frame, 0, 0)  # frame number, marker sets, unlabeled
+        body += struct.pack("<I", 1)  # one rigid body
+        body += struct.pack("<I3f4ffH", self.rigid_body_id, *pos, *rot, 0.0005,
+                            1 if self.tracking_valid else 0)  # fmt: skip
+        body += struct.pack("<III", 0, 0, 0)  # skeletons, labeled markers, force plates
+        body += struct.pack("<I", 0)  # devices
+        body += struct.pack("<IIdQQQH", 0, 0, time.monotonic(), 0, 0, 0, 0)  # suffix
+        return self._packet(NAT_FRAMEOFDATA, body)
+
+    def _run(self) -> None:
+        next_t = time.monotonic()
+        while not self._stop.is_set():
+            while True:
+                try:
+                    data, addr = self._sock.recvfrom(2048)
+                except (BlockingIOError, OSError):
+                    break
+                if len(data) >= 4 and struct.unpack_from("<H", data)[0] == NAT_CONNECT:
+                    self._client = addr
+                    self._sock.sendto(self._server_info(), addr)
+                elif self._client is None:
+                    self._client = addr
+            now = time.monotonic()
+            if now >= next_t:
+                next_t += self.period
+                if next_t < now:
+                    next_t = now + self.period
+                if self._client is not None and not self.frozen:
+                    try:
+                        self._sock.sendto(self._data_frame(*self.pose_fn()), self._client)
+                    except OSError:
+                        pass
+            time.sleep(min(0.002, max(0.0, next_t - time.monotonic())))
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self._sock.close()

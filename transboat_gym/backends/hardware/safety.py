@@ -1,0 +1,284 @@
+"""Safety in layers on the host: a sender thread at a fixed rate, watchdogs, a geofence, and
+shutdown paths that always end with neutral thrust and disarmed boards.
+
+The layers, from the ESC outward (``docs/design/hardware.md`` has the timing):
+
+1. the board (firmware or emulator): pulses clamped to 1100-1900 us; 250 ms without a valid
+   frame -> neutral, disarmed, FAILSAFE; the AVR watchdog resets a hung board, which boots
+   disarmed at neutral. Never "no signal": the ESCs always see a pulse.
+2. :class:`Supervisor`, a thread sending the set-point at ``rate_hz`` (50 Hz) whatever the
+   policy does, and tripping on: ``step()`` not called within ``step_timeout_s``; a stale or
+   lost pose; the boat outside the geofence; no telemetry within ``link_timeout_s``; a link
+   error; a board reporting FAILSAFE or disarmed while it should be armed; low supply.
+   A trip latches a :class:`Fault`; from then on the thrusters get 1500 us while the servos
+   keep their last angle (the hull holds its form) and the magnet holds its state.
+3. the backend raises :class:`HardwareFault` (what, when, why) on the next step, and
+   ``close()``, the context manager, SIGINT and ``atexit`` all send neutral and DISARM.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from ...tasks.references import POOL_HALF_SIZE_M
+from .emulator import NEUTRAL_US
+from .link import BoardLink, LinkError
+from .protocol import Arm, Disarm, Heartbeat, Servo, Telemetry, Thrust
+
+__all__ = ["Fault", "Geofence", "HardwareFault", "Supervisor"]
+
+
+class Fault(str, enum.Enum):
+    LINK = "link"  # a port failed or a board stopped acknowledging
+    BOARD_FAILSAFE = "board_failsafe"  # a board left the armed state by itself
+    STEP_TIMEOUT = "step_timeout"  # the policy stopped calling step()
+    POSE_STALE = "pose_stale"
+    TRACKING_LOST = "tracking_lost"
+    GEOFENCE = "geofence"
+    LOW_SUPPLY = "low_supply"
+    MAGNET = "magnet"
+    STOPPED = "stopped"  # close(), SIGINT or atexit
+
+
+class HardwareFault(RuntimeError):
+    """The boat was stopped (neutral thrust). ``fault`` is the first :class:`Fault`."""
+
+    def __init__(self, fault: Fault, detail: str, t: float) -> None:
+        self.fault, self.detail, self.t = fault, detail, t
+        super().__init__(
+            f"hardware fault {fault.value!r} at t = {t:.3f} s: {detail}; thrusters set to "
+            "neutral (servos and magnet hold); call reset() to re-arm or close()"
+        )
+
+
+@dataclass(frozen=True)
+class Geofence:
+    """The boat's centre must stay ``margin_m`` inside the square pool of half-size
+    ``half_size_m`` (default the 6 m x 6 m pool, 0.6 m = the contracted half-length)."""
+
+    half_size_m: float = POOL_HALF_SIZE_M
+    margin_m: float = 0.6
+
+    def check(self, x: float, y: float) -> str | None:
+        lim = self.half_size_m - self.margin_m
+        if abs(x) > lim or abs(y) > lim or not (math.isfinite(x) and math.isfinite(y)):
+            return f"boat centre at ({x:.2f}, {y:.2f}) m is outside +-{lim:.2f} m"
+        return None
+
+
+class Supervisor:
+    """The sender thread. ``links``: ``{"thrusters": link, "servos": link}`` (may be one link).
+
+    ``pose_fault()`` returns ``(fault name, detail)`` or ``None``; ``pose()`` the latest
+    ``(x, y)`` or ``None``. ``log(kind, **fields)`` records every frame and trip.
+    """
+
+    def __init__(
+        self,
+        thrusters: BoardLink,
+        servos: BoardLink,
+        *,
+        rate_hz: float = 50.0,
+        step_timeout_s: float = 0.3,
+        link_timeout_s: float = 0.15,
+        min_supply_v: float = 0.0,
+        geofence: Geofence | None = None,
+        pose_fault: Callable[[], tuple[str, str] | None] = lambda: None,
+        pose: Callable[[], tuple[float, float] | None] = lambda: None,
+        log: Callable[..., None] = lambda kind, **f: None,
+    ) -> None:
+        self.thrusters, self.servos = thrusters, servos
+        self.links = [thrusters] if servos is thrusters else [thrusters, servos]
+        self.period = 1.0 / rate_hz
+        self.step_timeout_s = step_timeout_s
+        self.link_timeout_s = link_timeout_s
+        self.min_supply_mv = 1000.0 * min_supply_v
+        self.geofence = geofence
+        self._pose_fault, self._pose, self._log = pose_fault, pose, log
+        self._lock = threading.RLock()
+        self.pulse_us = (NEUTRAL_US,) * 4
+        self.angle_cdeg: tuple[int, ...] | None = None
+        self.armed = False
+        self.fault: HardwareFault | None = None
+        self.telemetry: dict[str, Telemetry] = {}
+        self._last_rx = {link.name: time.monotonic() for link in self.links}
+        self._last_step = time.monotonic()
+        self._stop = threading.Event()
+        self._wake = threading.Event()
+        self.t0 = time.monotonic()
+        self.t_trip: float | None = None
+        self._thread = threading.Thread(target=self._run, name="boat-sender", daemon=True)
+        self._thread.start()
+
+    # ------------------------------------------------------------------ from the backend
+    def command(self, pulse_us: tuple[int, ...], angle_cdeg: tuple[int, ...]) -> None:
+        """A new set-point (one control step); sent at once and then at the fixed rate."""
+        with self._lock:
+            self._raise_if_faulted()
+            self.pulse_us = tuple(int(p) for p in pulse_us)
+            self.angle_cdeg = tuple(int(a) for a in angle_cdeg)
+            self._last_step = time.monotonic()
+        self._wake.set()
+
+    def stepped(self) -> None:
+        """The policy is alive (called by reset/observe)."""
+        with self._lock:
+            self._last_step = time.monotonic()
+
+    def _raise_if_faulted(self) -> None:
+        if self.fault is not None:
+            raise self.fault
+
+    def arm(self, timeout_s: float = 1.0) -> None:
+        """Clear a latched fault, ARM every board and wait until each reports armed."""
+        with self._lock:
+            self.armed = False
+            self.fault = None
+            self.t_trip = None
+            self.pulse_us = (NEUTRAL_US,) * 4
+            self.telemetry.clear()
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            for link in self.links:
+                self._send(link, Arm())
+            time.sleep(0.03)
+            with self._lock:
+                if self.fault is not None:
+                    raise self.fault
+                if all(
+                    (t := self.telemetry.get(link.name)) is not None and t.armed
+                    for link in self.links
+                ):
+                    now = time.monotonic()
+                    self._last_step = now
+                    self._last_rx = {link.name: now for link in self.links}
+                    self.armed = True
+                    return
+        raise HardwareFault(
+            Fault.LINK,
+            f"boards {', '.join(k.name for k in self.links)} did not report armed within "
+            f"{timeout_s} s",
+            time.monotonic() - self.t0,
+        )
+
+    def trip(self, fault: Fault, detail: str) -> None:
+        """Latch ``fault`` (the first one wins) and send neutral thrust now."""
+        with self._lock:
+            if self.fault is None:
+                self.t_trip = time.monotonic()
+                self.fault = HardwareFault(fault, detail, self.t_trip - self.t0)
+                self._log("fault", fault=fault.value, detail=detail)
+            self.pulse_us = (NEUTRAL_US,) * 4
+        self._wake.set()
+
+    def stop(self, timeout_s: float = 1.0) -> None:
+        """Neutral thrust and DISARM to every board, then end the thread. Idempotent."""
+        if self._stop.is_set():
+            return
+        self.trip(Fault.STOPPED, "closed")
+        self._stop.set()
+        self._wake.set()
+        self._thread.join(timeout=timeout_s)
+        with self._lock:
+            self.armed = False
+        for link in self.links:
+            for msg in (Thrust((NEUTRAL_US,) * 4), Disarm()):
+                try:
+                    link.send(msg)
+                    self._log("tx", board=link.name, msg=type(msg).__name__)
+                except LinkError:
+                    pass  # the board's own watchdog sets neutral within 250 ms
+
+    # ------------------------------------------------------------------ the thread
+    def _send(self, link: BoardLink, msg: Any) -> None:
+        try:
+            seq = link.send(msg)
+        except LinkError as e:
+            self.trip(Fault.LINK, str(e))
+            return
+        fields = {"pulse_us": list(msg.pulse_us)} if isinstance(msg, Thrust) else {}
+        if isinstance(msg, Servo):
+            fields = {"angle_cdeg": list(msg.angle_cdeg)}
+        self._log("tx", board=link.name, seq=seq, msg=type(msg).__name__, **fields)
+
+    def _receive(self, link: BoardLink) -> None:
+        try:
+            frames = link.receive()
+        except LinkError as e:
+            self.trip(Fault.LINK, str(e))
+            return
+        for _, msg in frames:
+            if not isinstance(msg, Telemetry):
+                continue
+            now = time.monotonic()
+            with self._lock:
+                self.telemetry[link.name] = msg
+                self._last_rx[link.name] = now
+            self._log(
+                "rx", board=link.name, ack=msg.ack_seq, flags=int(msg.flags),
+                pulse_us=list(msg.pulse_us), angle_cdeg=list(msg.angle_cdeg),
+                since_ms=msg.since_valid_ms, supply_mv=msg.supply_mv, rx_errors=msg.rx_errors,
+            )  # fmt: skip
+            if self.armed and self.fault is None and (msg.failsafe or not msg.armed):
+                self.trip(Fault.BOARD_FAILSAFE, f"{link.name} reports flags {msg.flags!r}")
+            if self.min_supply_mv and msg.supply_mv < self.min_supply_mv:
+                self.trip(Fault.LOW_SUPPLY, f"{link.name} supply {msg.supply_mv} mV")
+
+    def _checks(self, now: float) -> None:
+        if not self.armed or self.fault is not None:
+            return
+        if now - self._last_step > self.step_timeout_s:
+            self.trip(
+                Fault.STEP_TIMEOUT,
+                f"step() not called for {now - self._last_step:.3f} s "
+                f"(limit {self.step_timeout_s} s)",
+            )
+            return
+        pf = self._pose_fault()
+        if pf is not None:
+            self.trip(Fault(pf[0]), pf[1])
+            return
+        if self.geofence is not None:
+            p = self._pose()
+            if p is not None and (why := self.geofence.check(*p)) is not None:
+                self.trip(Fault.GEOFENCE, why)
+                return
+        for link in self.links:
+            age = now - self._last_rx[link.name]
+            if age > self.link_timeout_s:
+                self.trip(
+                    Fault.LINK,
+                    f"{link.name} ({link.url}): no telemetry for {age:.3f} s "
+                    f"(limit {self.link_timeout_s} s)",
+                )
+                return
+
+    def _run(self) -> None:
+        next_t = time.monotonic()
+        while not self._stop.is_set():
+            self._wake.wait(max(0.0, next_t - time.monotonic()))
+            self._wake.clear()
+            if self._stop.is_set():
+                break
+            now = time.monotonic()
+            if now >= next_t:
+                next_t = max(next_t + self.period, now)
+            self._checks(now)
+            with self._lock:
+                armed, pulses, angles = self.armed, self.pulse_us, self.angle_cdeg
+            for link in self.links:
+                if not armed:
+                    self._send(link, Heartbeat())
+                    continue
+                if link is self.thrusters:
+                    self._send(link, Thrust(pulses))
+                if link is self.servos and angles is not None:
+                    self._send(link, Servo(angles))
+            for link in self.links:
+                self._receive(link)

@@ -1,0 +1,109 @@
+"""The digital twin: the whole hardware code path with no boat.
+
+Two :class:`~.emulator.BoardEmulator` boards on ptys (or the firmware under simavr, through
+the same pty interface), a physics thread that reads the thruster board's pulse widths and the
+servo board's angles and advances the paper model through the propulsion map
+(:meth:`~transboat_gym.backends.sim.SimBackend.apply_pulses`), a :class:`~.mocap.FakeMotive`
+streaming the simulated pose as NatNet frames on 127.0.0.1, and optionally the magnet's UDP
+emulator. :meth:`DigitalTwin.config` is the ``boat.yaml`` mapping that points the hardware
+backend at them.
+
+Time scale: the physics, the Motive stream and the backend's control pacing all run
+``time_scale`` times faster than real time (``dt / time_scale`` of wall time per control
+step), so a 80 s tracking lap takes 10 s at ``time_scale = 8``. The safety timeouts that are
+properties of the boards (the 250 ms link watchdog) stay in wall time.
+"""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..base import Pacer
+from ..sim import SimBackend
+from .emulator import BoardEmulator
+from .magnet import MagnetEmulator
+from .mocap import FakeMotive
+
+__all__ = ["DigitalTwin"]
+
+
+class DigitalTwin:
+    """Args: ``q0 (6,)`` start state, ``l0`` [m], ``time_scale``, ``physics_dt`` [s] of
+    simulated time per physics step, ``mocap_rate_hz`` (simulated time), ``magnet``,
+    ``servo_deg`` (the config's map of the expansion to servo angles)."""
+
+    def __init__(
+        self,
+        q0: Any = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        l0: float = 0.0,
+        *,
+        time_scale: float = 1.0,
+        physics_dt: float = 0.02,
+        mocap_rate_hz: float = 100.0,
+        magnet: bool = False,
+        servo_deg: tuple[float, float] = (0.0, 180.0),
+    ) -> None:
+        self.time_scale = float(time_scale)
+        self.servo_deg = servo_deg
+        self.plant = SimBackend(dt=physics_dt)
+        self.plant.reset(np.asarray(q0, dtype=np.float64), l0)
+        self._lock = threading.Lock()
+        boot = round(100 * servo_deg[0] + 100 * (servo_deg[1] - servo_deg[0]) * l0 / 0.5)
+        self.thruster_board = BoardEmulator()
+        self.servo_board = BoardEmulator(boot_angle_cdeg=boot)
+        self.motive = FakeMotive(self.pose, rate_hz=mocap_rate_hz * self.time_scale)
+        self.magnet = MagnetEmulator() if magnet else None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="twin-physics", daemon=True)
+        self._thread.start()
+
+    def pose(self) -> tuple[float, float, float]:
+        with self._lock:
+            x, y, psi = self.plant.q[:3]
+        return float(x), float(y), float(psi)
+
+    def expansion_of(self, angle_cdeg: int) -> float:
+        d0, d1 = self.servo_deg
+        return float(np.clip((angle_cdeg / 100.0 - d0) / (d1 - d0) * 0.5, 0.0, 0.5))
+
+    def _run(self) -> None:
+        pacer = Pacer(self.plant.dt, self.time_scale)
+        while not self._stop.is_set():
+            pacer.wait()
+            pulses = self.thruster_board.pulse_us
+            l_cmd = self.expansion_of(self.servo_board.angle_cdeg[0])
+            magnet = self.magnet is not None and self.magnet.on
+            with self._lock:
+                self.plant.apply_pulses(pulses, l_cmd, magnet)
+
+    def config(self, log: str | Path | None = None, **overrides: Any) -> dict[str, Any]:
+        """The ``boat.yaml`` mapping for this twin (``overrides`` replace top-level keys)."""
+        cfg: dict[str, Any] = {
+            "thrusters": {"url": self.thruster_board.port},
+            "servos": {"url": self.servo_board.port},
+            "mocap": {**self.motive.config().__dict__, "stale_s": 0.1},
+            "magnet": None if self.magnet is None else {"host": "127.0.0.1",
+                                                          "port": self.magnet.port},
+            "servo_deg": self.servo_deg,
+            "log": None if log is None else str(log),
+            "time_scale": self.time_scale,
+        }  # fmt: skip
+        cfg.update(overrides)
+        return cfg
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        for part in (self.motive, self.thruster_board, self.servo_board, self.magnet):
+            if part is not None:
+                part.close()
+
+    def __enter__(self) -> DigitalTwin:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
