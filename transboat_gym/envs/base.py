@@ -39,22 +39,69 @@ def _split_render_mode(
     return kwargs, render_mode
 
 
+_BACKENDS = ("sim", "hardware")
+
+
+def _split_backend(kwargs: dict[str, Any]) -> tuple[dict[str, Any], Any]:
+    """Pop ``backend`` (``sim`` | ``hardware``) and ``config``; for ``hardware`` load the boat
+    config and merge its ``env`` section under the given options. Returns the options and the
+    hardware config (``None`` for ``sim``)."""
+    backend = kwargs.pop("backend", "sim")
+    config = kwargs.pop("config", None)
+    if backend not in _BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(_BACKENDS)}, got {backend!r}")
+    if backend == "sim":
+        if config is not None:
+            raise ValueError("config= is the boat file of backend='hardware'; the sim takes none")
+        return kwargs, None
+    if config is None:
+        raise ValueError("backend='hardware' needs config= (a boat.yaml path or a mapping)")
+    from ..backends.hardware.config import load_config
+
+    cfg = load_config(config)
+    for bad in ("backend", "config"):
+        if bad in cfg.env:
+            raise ValueError(f"{bad!r} cannot be given inside the env options of a boat config")
+    return {**cfg.env, **kwargs}, cfg
+
+
 class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
     """A single env over a task core with ``N = 1``. Subclasses set ``core_class`` and
-    ``options`` (the keyword names the core takes)."""
+    ``options`` (the keyword names the core takes).
+
+    ``backend="sim"`` (default) steps the batched model; ``backend="hardware",
+    config="boat.yaml"`` drives the real boat (or its digital twin) through
+    :class:`~transboat_gym.backends.hardware.HardwareBackend`: the task (observation, reward,
+    termination, info) runs unchanged on what the backend measures (``docs/design/hardware.md``).
+    """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
     core_class: ClassVar[type]
     options: ClassVar[tuple[str, ...]]
 
     def __init__(self, **kwargs: Any) -> None:
+        kwargs, hw_config = _split_backend(dict(kwargs))
         options, self.render_mode = _split_render_mode(
-            dict(kwargs), self.options, self.metadata["render_modes"]
+            kwargs, self.options, self.metadata["render_modes"]
         )
         self.core = self.core_class(1, **options)
         self.observation_space, self.action_space = self.core.spaces()
         self._renderer: Any = None
         self._rngs: list[np.random.Generator] = []
+        self.backend: Any = None
+        if hw_config is not None:
+            from ..backends.env import BackendStep
+            from ..backends.hardware.backend import HardwareBackend
+
+            self.backend = HardwareBackend(hw_config, dt=float(self.core.dt))
+            try:
+                route = BackendStep(self.core, self.backend)
+            except BaseException:
+                self.backend.close()
+                raise
+            self.core.reset_boats = route.reset_boats
+            self.core.apply = route.apply
+            self.core.backend = self.backend
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -95,6 +142,8 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        if self.backend is not None:  # neutral thrust, disarm, release the links
+            self.backend.close()
 
 
 class CoreVectorEnv(gym.vector.VectorEnv):
@@ -122,8 +171,14 @@ class CoreVectorEnv(gym.vector.VectorEnv):
         autoreset_mode: Any = "next_step",
         **kwargs: Any,
     ) -> None:
+        kwargs = dict(kwargs)
+        if kwargs.pop("backend", "sim") != "sim" or "config" in kwargs:
+            raise ValueError(
+                "the vector env runs the simulator only; drive the real boat with a single env: "
+                "gym.make(env_id, backend='hardware', config='boat.yaml')"
+            )
         options, self.render_mode = _split_render_mode(
-            dict(kwargs), self.options, self.metadata["render_modes"]
+            kwargs, self.options, self.metadata["render_modes"]
         )
         mode = next((k for k, v in _AUTORESET.items() if v is autoreset_mode), autoreset_mode)
         if mode not in _AUTORESET:
