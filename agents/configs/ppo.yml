@@ -1,10 +1,13 @@
 # PPO hyperparameters per env id, in the RL Zoo's format (rl_zoo3 reads the same keys).
+# Tracking trains on random smooth paths under the turbulent sea with the realistic plant
+# (model mismatch, thrust lag, mocap noise), evaluated on the paper's square; the shipped
+# tracking agents are this entry (with --env-kwargs form:expanded for the expanded one).
 TransBoat/Tracking-v0:
   n_envs: 32
   n_timesteps: 2000000
   policy: MlpPolicy
   normalize: "{'norm_obs': True, 'norm_reward': True}"
-  env_kwargs: {trajectory: random, form: contracted}
+  env_kwargs: {trajectory: random, form: contracted, sea_state: turbulent, fidelity: realistic}
   eval_env_kwargs: {trajectory: square}
   n_steps: 256
   batch_size: 1024

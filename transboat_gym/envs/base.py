@@ -171,6 +171,7 @@ class CoreVectorEnv(gym.vector.VectorEnv):
         autoreset_mode: Any = "next_step",
         **kwargs: Any,
     ) -> None:
+        self._renderer: Any = None  # first: close() runs even when the checks below raise
         kwargs = dict(kwargs)
         if kwargs.pop("backend", "sim") != "sim" or "config" in kwargs:
             raise ValueError(
@@ -198,7 +199,6 @@ class CoreVectorEnv(gym.vector.VectorEnv):
         self._rngs: list[np.random.Generator] = []
         self._done = np.zeros(self.num_envs, dtype=np.bool_)
         self._all = np.arange(self.num_envs, dtype=np.int64)
-        self._renderer: Any = None
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
