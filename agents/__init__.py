@@ -4,6 +4,8 @@
 baselines; ``agents.available()`` lists the shipped agents. Needs the ``rl`` extra.
 """
 
+import transboat_gym  # noqa: F401  (registers the env ids the agents act in)
+
 from .loading import LoadedAgent, available, export_agent, load
 
 __all__ = ["LoadedAgent", "available", "export_agent", "load"]

@@ -20,8 +20,11 @@ def write(tmp_path, text, name="mine.yaml"):
 def test_the_paper_suite_is_the_papers_experiments():
     suite = suites.get_suite("paper")
     specs = suites.expand(suite)
-    docking = [s for s in specs if s.kind == "docking"]
+    docking = [s for s in specs if s.kind == "docking" and s.policy == "nmpc"]
     assert len(docking) == 2 * 2 * 20  # forms x seas x 20 repetitions
+    for agent in {s.policy for s in specs if s.kind == "docking"} - {"nmpc"}:
+        rows = [s for s in specs if s.policy == agent]  # a shipped agent: its own form only
+        assert len(rows) == 2 * 20 and {s.form for s in rows} == {registry.agent_form(agent)}
     assert {(s.form, s.sea) for s in docking} == {
         (f, w) for f in ("contracted", "expanded") for w in ("calm", "turbulent")
     }
@@ -39,14 +42,14 @@ def test_without_shipped_agents_the_agent_rows_are_skipped_with_a_note(monkeypat
     assert any("no shipped agent" in n for n in suite.notes)
 
 
-def test_a_shipped_tracking_agent_joins_the_tracking_tasks_only(monkeypatch):
+def test_shipped_agents_join_the_tasks_they_were_trained_for(monkeypatch):
     monkeypatch.setattr(
         registry, "available_agents", lambda: ["sac-tracking-contracted", "ppo-docking"]
     )
     suite = suites.get_suite("paper")
     for t in suite.tasks:
         assert ("sac-tracking-contracted" in t.policies) == (t.kind == "tracking")
-        assert "ppo-docking" not in t.policies
+        assert ("ppo-docking" in t.policies) == (t.kind == "docking")
     assert not suite.notes
     plain = suites.config_hash(suites.resolve_agents(suites.BUILTIN_SUITES["quick"]()))
     assert suites.config_hash(suite) != plain

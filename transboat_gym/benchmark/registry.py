@@ -80,7 +80,10 @@ def agent_form(name: str) -> str | None:
 
     from agents.loading import PRETRAINED_DIR
 
-    meta = json.loads((PRETRAINED_DIR / name / "agent.json").read_text())
+    meta_file = PRETRAINED_DIR / name / "agent.json"
+    if not meta_file.is_file():
+        return None
+    meta = json.loads(meta_file.read_text())
     form = meta.get("env_kwargs", {}).get("form", "contracted")
     return str(form)
 

@@ -139,7 +139,7 @@ def _paper() -> Suite:
     docking = SuiteTask(
         name="docking",
         kind="docking",
-        policies=("nmpc",),
+        policies=("nmpc", SHIPPED_AGENT),
         forms=("contracted", "expanded"),
         seas=SEAS,
         seeds=tuple(range(20)),  # "Each test is repeated 20 times."
