@@ -32,13 +32,13 @@ import transboat_gym  # noqa: F401 - registers the ids
 ID = "TransBoat/Tracking-v0"
 TRAJECTORIES = ("square", "hourglass")
 SEAS = {
-    "calm/paper": {},
+    "calm/paper": {"sea_state": "calm", "fidelity": "paper"},
     "turbulent/realistic": {"sea_state": "turbulent", "fidelity": "realistic"},
 }
 
 
 # ---------------------------------------------------------------------------------- env share
-def env_share(algo: str, steps: int, n_envs: int) -> dict[str, float]:
+def env_share(algo: str, steps: int, n_envs: int, env_over: dict | None = None) -> dict[str, float]:
     import torch
     from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
 
@@ -77,9 +77,8 @@ def env_share(algo: str, steps: int, n_envs: int) -> dict[str, float]:
         hyper["learning_starts"] = min(hyper.get("learning_starts", 100), steps // 4)
     from agents.train import TRAIN_INFO_KEYS
 
-    timed = Timed(
-        make_sb3_vec_env(ID, num_envs=n_envs, info_keys=TRAIN_INFO_KEYS, **cfg.env_kwargs)
-    )
+    env_kwargs = {**cfg.env_kwargs, **(env_over or {})}
+    timed = Timed(make_sb3_vec_env(ID, num_envs=n_envs, info_keys=TRAIN_INFO_KEYS, **env_kwargs))
     venv = VecMonitor(timed)
     model = cls(cfg.policy, venv, seed=0, device="cpu", **hyper)
     t0 = time.perf_counter()
@@ -216,7 +215,7 @@ def curves(agent_paths: list[str], out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, (ax_err, ax_ok) = plt.subplots(1, 2, figsize=(12, 4))
     print("\n## Training curves (evaluation on held-out seeds during training)")
     for name in names:
         agent = agents.load(name)
@@ -226,8 +225,11 @@ def curves(agent_paths: list[str], out: Path) -> None:
         t = np.asarray(ev["timesteps"])
         wall = float(agent.meta.get("train_wall_s", np.nan))
         label = f"{agent.name} ({wall / 60:.1f} min)"
-        y = np.asarray(ev.get("mean_position_error_m", ev["mean_reward"]))
-        ax.plot(t, y, marker="o", label=label)
+        if "mean_position_error_m" in ev:
+            ax, y = ax_err, np.asarray(ev["mean_position_error_m"])
+        else:
+            ax, y = ax_ok, np.asarray(ev.get("success_rate", ev["mean_reward"]))
+        ax.plot(t, y, marker="o", ms=3, label=label)
         print(
             f"  {agent.name}: {len(t)} evaluations to {t[-1]} steps in {wall:.0f} s, "
             f"last {y[-1]:.4f}"
@@ -245,11 +247,14 @@ def curves(agent_paths: list[str], out: Path) -> None:
             )
             print(f"    NMPC on the same evaluation: {ref:.4f} m; agent {when}")
             ax.axhline(ref, ls="--", lw=0.8, color=ax.lines[-1].get_color())
-    key = "mean position error [m]" if "mean_position_error_m" in ev else "mean episode reward"
-    ax.set_xlabel("env steps")
-    ax.set_ylabel(key)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    ax_err.set_yscale("log")
+    ax_err.set_ylabel("mean position error [m]")
+    ax_err.set_title("tracking (dashed: the NMPC on the same evaluation)", fontsize=9)
+    ax_ok.set_ylabel("docking success rate")
+    for ax in (ax_err, ax_ok):
+        ax.set_xlabel("env steps")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
     out.mkdir(parents=True, exist_ok=True)
     tmp = out / f".training_curves.{os.getpid()}.png"
     fig.savefig(tmp, dpi=120, bbox_inches="tight", format="png")
@@ -272,12 +277,14 @@ def main() -> None:
     if args.share or everything:
         print("## Env share of SB3 training wall time (native vector env, 1 torch thread)")
         for algo, n in (("ppo", 32), ("sac", 8)):
-            r = env_share(algo, args.share_steps, n)
-            print(
-                f"  {algo.upper():<4} n_envs {n:>3}: {r['train_steps_per_s']:8.0f} env-steps/s "
-                f"training, env alone {r['env_steps_per_s'] / 1e3:8.1f} k steps/s, env share "
-                f"{100 * r['env_share']:5.2f} % (target < 5 %)"
-            )
+            for plant, over in SEAS.items():
+                r = env_share(algo, args.share_steps, n, {"sea_state": "calm", **over})
+                print(
+                    f"  {algo.upper():<4} n_envs {n:>3} {plant:<20}: "
+                    f"{r['train_steps_per_s']:8.0f} env-steps/s training, env alone "
+                    f"{r['env_steps_per_s'] / 1e3:7.1f} k steps/s, env share "
+                    f"{100 * r['env_share']:5.2f} % (target < 5 %)"
+                )
     if args.compare or everything:
         compare(args.agent, args.seeds, args.steps)
     if args.curves or everything:

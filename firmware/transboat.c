@@ -12,7 +12,9 @@
  * at 115200 baud. Safety: boots disarmed with thrusters at 1500 us and servos at 1000 us
  * (0 deg); thrust clamped to THRUST_MIN_US..THRUST_MAX_US; 250 ms without a valid frame while
  * armed -> thrusters neutral, disarmed, FAILSAFE flag (servos hold); the AVR watchdog (120 ms)
- * resets a hung loop, and the board boots disarmed again (WDT_RESET flag).
+ * resets a hung loop, and the board boots disarmed again (WDT_RESET flag). At start the
+ * board announces itself with one unsolicited TELEMETRY (ack_seq 0): after the DTR reset of
+ * opening the port, the host waits for it instead of sleeping through the bootloader.
  */
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -253,6 +255,7 @@ int main(void) {
     ADCSRA = _BV(ADEN) | _BV(ADPS2) | _BV(ADPS1) | _BV(ADPS0);
     wdt_enable(WDTO_120MS);
     sei();
+    telemetry(0, 0, 0); /* boot announcement: disarmed, neutral */
 
     uint8_t enc[MAX_ENCODED];
     uint8_t n = 0, overflow = 0;

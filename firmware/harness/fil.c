@@ -8,7 +8,8 @@
  *   P <ch> <t_rise_us> <width_ns>   every pulse; ch 0-3 thrusters, 4-7 servos
  *   RX <t_us>                       a byte was delivered to the UART
  * The simulation is paced to wall time (it never runs ahead; if the host CPU is slow it runs
- * behind, and all times here stay in simulated time). Runs until stdin closes or SIGTERM.
+ * behind, and all times here stay in simulated time). Runs until stdin closes or SIGTERM;
+ * an 'R' on stdin resets the MCU, as the DTR pulse of opening a Mega's USB port does.
  * Usage: fil transboat.elf [supply_mV_at_ADC0]
  */
 #define _GNU_SOURCE
@@ -117,7 +118,7 @@ int main(int argc, char **argv) {
     fcntl(0, F_SETFL, fcntl(0, F_GETFL) | O_NONBLOCK);
 
     double w0 = wall();
-    avr_cycle_count_t next_io = 0;
+    avr_cycle_count_t next_io = 0, next_ctl = 0;
     uint8_t pending[256];
     int npend = 0, ipend = 0;
     while (!stop) {
@@ -139,8 +140,13 @@ int main(int argc, char **argv) {
         if (ahead > 0.002) {
             fflush(stdout);
             usleep((useconds_t)(ahead * 1e6));
+        }
+        if (avr->cycle >= next_ctl) { /* stdin every 10 ms of sim time, however slow the host */
+            next_ctl = avr->cycle + 160000;
             char c;
-            if (read(0, &c, 1) == 0) break; /* stdin closed: the test is done */
+            ssize_t got = read(0, &c, 1);
+            if (got == 0) break; /* stdin closed: the test is done */
+            if (got == 1 && c == 'R') avr_reset(avr); /* what DTR does when the port opens */
         }
     }
     fflush(stdout);

@@ -180,7 +180,11 @@ def test_pid_tracks_the_square_through_the_twin():
     q0 = sim.reset(seed=0)[1]["q"]
     sim_mae = run(sim)
     with DigitalTwin(q0=q0, time_scale=8.0) as twin:
-        env = make_hardware_env("TransBoat/Tracking-v0", twin.config(), trajectory="square")
+        env = make_hardware_env(
+            "TransBoat/Tracking-v0",
+            twin.config(safety={"step_timeout_s": 0.5}),
+            trajectory="square",
+        )
         try:
             twin_mae = run(env)
         finally:

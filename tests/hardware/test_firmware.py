@@ -52,7 +52,7 @@ def build(tmp_path_factory):
 class Sim:
     """The harness process: its pty, and the pulses it measured."""
 
-    def __init__(self, build: Path) -> None:
+    def __init__(self, build: Path, reset_wait_s: float | None = None) -> None:
         self.proc = subprocess.Popen(
             [str(build / "fil"), str(build / "transboat.elf")],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
@@ -67,7 +67,15 @@ class Sim:
             line = self.proc.stdout.readline().decode()
         self.pty = line.split()[1]
         threading.Thread(target=self._read, daemon=True).start()
-        self.link = BoardLink(self.pty, "sim")
+        # talk only once the firmware runs (its first pulse is measured): a byte delivered
+        # before main() has enabled the UART is lost, as on the real chip
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:
+            with self.lock:
+                if self.pulses:
+                    break
+            time.sleep(0.005)
+        self.link = BoardLink(self.pty, "sim", reset_wait_s=reset_wait_s)
 
     def _read(self) -> None:
         for raw in self.proc.stdout:
@@ -189,3 +197,76 @@ def test_garbage_and_bad_crc_are_dropped(sim):
     sim.link.write_raw(bytes(bad))
     t = sim.ask(p.Heartbeat())
     assert t.rx_errors >= 2 and not t.armed
+
+
+def test_a_telemetry_sent_to_the_board_is_dropped(sim):
+    bad = sim.link.send(p.Telemetry(1, p.Flags(0), (1500,) * 4, (0,) * 4, 0, 0, 0))
+    t = sim.ask(p.Heartbeat())
+    assert t.rx_errors == 1 and t.ack_seq != bad
+
+
+def test_boot_announcement_is_read_after_opening(build):
+    """What the host waits for after the DTR reset: the firmware's first telemetry."""
+    s = Sim(build)
+    try:
+        assert s.ask(p.Arm()).armed
+        s.link.close()
+        opened: list = []
+        th = threading.Thread(target=lambda: opened.append(BoardLink(s.pty, reset_wait_s=5.0)))
+        th.start()
+        time.sleep(0.3)  # the port is open: now the DTR pulse resets the board
+        s.proc.stdin.write(b"R")
+        s.proc.stdin.flush()
+        th.join(timeout=10)
+        assert opened, "the link did not open"
+        s.link = opened[0]
+        tel = s.link.boot_telemetry
+        assert tel is not None and tel.ack_seq == 0 and not tel.armed, tel
+        assert tel.pulse_us == (1500,) * 4 and tel.since_valid_ms == 0
+        assert 0.25 < s.link.boot_s < 3.0  # the announcement ended the wait, not the 5 s
+        assert not s.ask(p.Heartbeat()).armed  # it really rebooted: disarmed
+    finally:
+        s.close()
+
+
+def test_fuzz_garbage_keeps_the_firmware_running_and_its_state(sim):
+    """Random bytes over the pty (a seeded 4 kB, zero-delimited at random): the board keeps
+    running (no watchdog reset), keeps its armed state and outputs, and acknowledges the valid
+    frames interleaved with the garbage and after it."""
+    import numpy as np
+
+    rng = np.random.default_rng(8)
+
+    def garbage(n: int) -> bytes:
+        g = rng.integers(0, 256, n, dtype=np.uint8)
+        g[rng.random(n) < 0.03] = 0
+        return g.tobytes()
+
+    # disarmed: garbage changes nothing
+    sim.link.write_raw(garbage(800) + b"\x00")
+    t = sim.ask(p.Heartbeat())
+    assert not t.armed and t.pulse_us == (1500,) * 4 and t.rx_errors > 0
+    # armed, thrusting: garbage with a heartbeat every 300 bytes (30 ms of line time) so the
+    # 250 ms link watchdog is fed only by the valid frames inside the noise
+    assert sim.ask(p.Arm()).armed
+    cmd = (1600, 1400, 1550, 1450)
+    assert sim.ask(p.Thrust(cmd)).pulse_us == cmd
+    errors0 = sim.ask(p.Heartbeat()).rx_errors
+    seqs = []
+    for _ in range(10):
+        sim.link.write_raw(garbage(300) + b"\x00")
+        seqs.append(sim.link.send(p.Heartbeat()))
+    acked = set()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and not set(seqs) <= acked:
+        for _, m in sim.link.receive():
+            if isinstance(m, p.Telemetry):
+                acked.add(m.ack_seq)
+                assert m.armed and not m.failsafe and m.pulse_us == cmd, m
+                assert not m.flags & p.Flags.WDT_RESET
+    assert len(set(seqs) & acked) >= 8, (seqs, acked)  # a few may share a frame with noise
+    t = sim.ask(p.Thrust(cmd))
+    assert t.armed and t.pulse_us == cmd and t.rx_errors > errors0
+    w = sim.widths_after(sim.now_us())
+    for ch, want in enumerate(cmd):
+        assert all(abs(x - want) <= 2 for x in w[ch]), (ch, want, w[ch])

@@ -1,6 +1,7 @@
 """Backends: what an env's boat is, behind one protocol (:class:`Backend`).
 
 * :class:`SimBackend`: the paper's model through the propulsion map and the servo.
+* :class:`ReplayBackend`: a recorded run (the hardware log) played back step by step.
 * ``hardware.HardwareBackend``: the real boat (boards over serial, Motive over NatNet, the
   magnet over UDP), imported lazily: it needs the ``hw`` extra.
 
@@ -15,6 +16,7 @@ from typing import Any
 
 from .base import Backend, Command, Observation, Pacer
 from .env import BackendEnv, attach_backend
+from .replay import EndOfLog, ReplayBackend
 from .sim import SimBackend
 
 __all__ = [
@@ -22,8 +24,10 @@ __all__ = [
     "Backend",
     "BackendEnv",
     "Command",
+    "EndOfLog",
     "Observation",
     "Pacer",
+    "ReplayBackend",
     "SimBackend",
     "attach_backend",
     "make_hardware_env",

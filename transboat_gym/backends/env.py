@@ -5,8 +5,10 @@ start in ``reset_boats()``. :func:`attach_backend` replaces those two, on one co
 :class:`BackendStep`, which decodes the action exactly as the core does (``envs.actions``),
 sends the :class:`~.base.Command` to the backend and writes what the backend observes into the
 core's state, so the task (observation, reward, termination, info) runs unchanged on it. The
-env does not know which backend it drives. ``docs/design/hardware.md`` describes the two-line
-change to ``BoatBatch`` that makes this a constructor option instead.
+env does not know which backend it drives. The envs' own ``backend="hardware"`` option
+(``envs/base.py``) routes their core through :class:`BackendStep` the same way
+(``docs/design/hardware.md``); :func:`attach_backend` does it from outside, for any backend
+(``ReplayBackend`` included).
 """
 
 from __future__ import annotations

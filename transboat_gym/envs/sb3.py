@@ -40,9 +40,7 @@ class TransBoatVecEnv(VecEnv):
     ``terminal_observation`` and ``TimeLimit.truncated`` entries are always there.
     """
 
-    def __init__(
-        self, venv: gym.vector.VectorEnv, info_keys: Sequence[str] | None = None
-    ) -> None:
+    def __init__(self, venv: gym.vector.VectorEnv, info_keys: Sequence[str] | None = None) -> None:
         self.info_keys = None if info_keys is None else frozenset(info_keys)
         if venv.metadata.get("autoreset_mode") is not gym.vector.AutoresetMode.SAME_STEP:
             raise ValueError(

@@ -38,8 +38,9 @@ __all__ = ["HardwareBackend"]
 class HardwareBackend:
     """The boat. ``config``: a ``boat.yaml`` path, a mapping or a :class:`HardwareConfig`.
 
-    A context manager; ``close()`` is idempotent and also runs at interpreter exit and on
-    SIGINT (when constructed in the main thread).
+    A context manager; ``close()`` is idempotent and also runs at interpreter exit. SIGINT
+    (when constructed in the main thread) stops the boat at once (neutral, DISARM, through the
+    sender thread) and then raises ``KeyboardInterrupt``.
     """
 
     def __init__(self, config: Any, dt: float = 0.1) -> None:
@@ -148,8 +149,18 @@ class HardwareBackend:
         return self._map.command_to_force(cmd)
 
     def _sigint(self, signum: int, frame: Any) -> None:
-        self.close()
+        """Ctrl-C: the sender thread stops the boat on its next tick (within one 20 ms sender
+        period: neutral thrust, DISARM), then the previous handler runs (by default
+        ``KeyboardInterrupt``), so ``with``/``close()``/``atexit`` release the rest.
+
+        The handler only sets a flag: the main thread may have been interrupted holding any
+        lock (an ``Event``'s, the log's, the pose's), and anything here that took one could
+        deadlock. A second Ctrl-C goes straight to the previous handler.
+        """
         prev = self._prev_sigint
+        if prev is not None:
+            signal.signal(signal.SIGINT, prev)
+        self.supervisor.interrupted = True
         if callable(prev):
             prev(signum, frame)
         else:
@@ -176,7 +187,10 @@ class HardwareBackend:
         self._event("reset", expansion_m=float(expansion_m))
         self._t_reset = time.monotonic()
         self.pacer.restart()
-        return self._observation()
+        self._last_cmd = None
+        obs = self._observation()
+        self._log_sample(obs, reset=True)  # where the episode starts (replay begins here)
+        return obs
 
     def apply(self, command: Command) -> None:
         self._check_open()
@@ -213,9 +227,10 @@ class HardwareBackend:
         t = (time.monotonic() - self._t_reset) * self.time_scale
         return Observation(q, l, self.force_of(pulses), t, faults)
 
-    def _log_sample(self, obs: Observation) -> None:
+    def _log_sample(self, obs: Observation, reset: bool = False) -> None:
         if self.log is None:
             return
+        extra = {"reset": True} if reset else {}
         cmd = self._last_cmd
         tel = self.supervisor.telemetry.get(self.thrusters.name)
         self.log.sample(
@@ -223,7 +238,7 @@ class HardwareBackend:
             cmd_f=None if cmd is None else cmd.thrust_n,
             pulse_us=None if tel is None else list(tel.pulse_us),
             angle_cdeg=list(self._angles), magnet=None if cmd is None else cmd.magnet,
-            faults=list(obs.faults), t_run=obs.time_s,
+            faults=list(obs.faults), t_run=obs.time_s, **extra,
         )  # fmt: skip
 
     def _check_open(self) -> None:

@@ -38,7 +38,8 @@ def _build(cls: Any, data: Any, section: str) -> Any:
 class BoardConfig:
     url: str = "/dev/ttyACM0"
     baudrate: int = 115200
-    reset_wait_s: float | None = None  # None: 2 s for a device path (DTR reset), 0 otherwise
+    reset_wait_s: float | None = None  # longest wait for the boot telemetry; None: 3 s for a
+    # device path (DTR reset), 0 (no wait) otherwise
 
 
 @dataclass(frozen=True)

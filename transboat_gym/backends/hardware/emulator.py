@@ -9,7 +9,7 @@ dropped and counted.
 
 The host opens :attr:`BoardEmulator.port` (the pty's slave path) with ``serial_for_url``, as it
 would ``/dev/ttyACM0``: a real serial line (termios, kernel buffers), not a mock. Faults for
-tests: :meth:`pull_cable` (the master side closes: reads fail as an unplugged USB port does),
+ :meth:`pull_cable` (the master side closes: reads fail as an unplugged USB port does),
 :meth:`inject` (garbage toward the host), ``corrupt_tx`` (flip a bit in every telemetry).
 """
 
@@ -26,7 +26,6 @@ from .protocol import (
     Decoder,
     Disarm,
     Flags,
-    Heartbeat,
     Servo,
     Telemetry,
     Thrust,
@@ -65,8 +64,11 @@ class BoardEmulator:
         self.armed = False
         self.failsafe = False
         self.rx_errors = 0
+        self._dropped = 0  # well-formed frames of a type the board does not take
         self.frames = 0
         self.corrupt_tx = False
+        self.mute = False
+        self._boot_at: float | None = time.monotonic()  # announce at once
         self.history: list[tuple[float, tuple[int, ...]]] = [(time.monotonic(), self.pulse_us)]
         self._decoder = Decoder()
         self._last_valid = time.monotonic()
@@ -86,6 +88,10 @@ class BoardEmulator:
             self.history.append((time.monotonic(), pulses))
 
     def _handle(self, seq: int, msg: object, now: float) -> Telemetry | None:
+        if isinstance(msg, Telemetry):  # not a host message: dropped and counted, as the
+            self._dropped += 1  # firmware does (its type check admits 0x01..0x05 only)
+            self.rx_errors = self._decoder.errors + self._dropped
+            return None
         since_ms = int((now - self._last_valid) * 1000)
         self._last_valid = now
         flags = Flags(0)
@@ -112,8 +118,9 @@ class BoardEmulator:
                 self.angle_cdeg = clamped
             else:
                 flags |= Flags.REJECTED
-        elif not isinstance(msg, Heartbeat):  # a TELEMETRY sent to the board
-            flags |= Flags.REJECTED
+        return self._telemetry(seq, flags, since_ms)
+
+    def _telemetry(self, seq: int, flags: Flags, since_ms: int) -> Telemetry:
         if self.armed:
             flags |= Flags.ARMED
         if self.failsafe:
@@ -121,6 +128,14 @@ class BoardEmulator:
         return Telemetry(
             seq, flags, self.pulse_us, self.angle_cdeg, since_ms, self.supply_mv, self.rx_errors
         )
+
+    def dtr_reset(self, boot_s: float = 0.2) -> None:
+        """Reboot as a Mega does when its port is opened: disarmed at neutral (servos keep
+        their angle), deaf for ``boot_s`` (the bootloader), then the boot announcement."""
+        with self._lock:
+            self.armed = self.failsafe = False
+            self._set_pulses((NEUTRAL_US,) * 4)
+            self._boot_at = time.monotonic() + boot_s
 
     def _watchdog(self, now: float) -> None:
         if self.armed and now - self._last_valid > self.watchdog_s:
@@ -138,12 +153,18 @@ class BoardEmulator:
                 time.sleep(0.002)
             now = time.monotonic()
             with self._lock:
+                if self._boot_at is not None:
+                    if now < self._boot_at:
+                        continue  # the bootloader: what arrives is lost
+                    self._boot_at = None
+                    self._last_valid = now
+                    if not self.mute:
+                        self._send(encode_frame(self._telemetry(0, Flags(0), 0), 0))
                 if data:
-                    before = self._decoder.errors
                     frames = self._decoder.feed(data)
-                    self.rx_errors = self._decoder.errors
-                    if self._decoder.errors != before:
-                        pass
+                    self.rx_errors = self._decoder.errors + self._dropped
+                    if self.mute:
+                        frames = []
                     for seq, msg in frames:
                         self.frames += 1
                         reply = self._handle(seq, msg, time.monotonic())

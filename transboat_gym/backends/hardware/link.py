@@ -2,9 +2,15 @@
 ``socket://host:port`` and ``loop://`` are interchangeable.
 
 Opening a Mega's USB port pulses DTR, which resets the board into its bootloader for about
-1.5 s; frames sent then are lost. For a device path the link waits ``reset_wait_s`` (2 s by
-default) and flushes what the bootloader printed; for other URLs (no DTR) it does not wait.
-Every read and write has a timeout; a failure of the port is a :class:`LinkError` naming it.
+1.5 s; frames sent then are lost. The firmware announces itself when it starts with one
+unsolicited TELEMETRY (``ack_seq`` 0, disarmed, neutral), so for a device path the link waits
+for that first telemetry, at most ``reset_wait_s`` (3 s by default), instead of sleeping a
+fixed time; whatever the bootloader printed is dropped by the decoder. If no announcement comes
+(a board whose DTR reset is disabled keeps running and says nothing), one HEARTBEAT probe must
+be answered within :data:`PROBE_S`, else :class:`LinkError`. Nothing is sent before that, so
+no byte reaches the bootloader. For other URLs (``socket://``, ``loop://``, an emulator's
+pty: no DTR) the link does not wait. Every read and write has a timeout; a failure of the port
+is a :class:`LinkError` naming it.
 """
 
 from __future__ import annotations
@@ -13,13 +19,16 @@ import threading
 import time
 from typing import Any
 
-from .protocol import Decoder, Message, encode_frame
+from .protocol import Decoder, Heartbeat, Message, Telemetry, encode_frame
 
-__all__ = ["DEFAULT_BAUDRATE", "BoardLink", "LinkError"]
+__all__ = ["DEFAULT_BAUDRATE", "MEGA_RESET_WAIT_S", "PROBE_S", "BoardLink", "LinkError"]
 
 DEFAULT_BAUDRATE = 115200
-#: Bootloader time of an ATmega2560 after a DTR reset, with margin [s].
-MEGA_RESET_WAIT_S = 2.0
+#: Longest wait for the firmware's boot announcement after a DTR reset [s] (the Mega's
+#: bootloader takes about 1.5 s, then the firmware sends its first telemetry at once).
+MEGA_RESET_WAIT_S = 3.0
+#: How long a board that did not announce itself has to answer one HEARTBEAT [s].
+PROBE_S = 0.3
 
 
 class LinkError(RuntimeError):
@@ -34,8 +43,12 @@ class BoardLink:
         name: the board's name in messages and logs.
         baudrate: [baud].
         timeout_s: read timeout [s]; write_timeout_s: write timeout [s].
-        reset_wait_s: wait after opening [s]; ``None``: 2 s for a device path, 0 for a URL
-            with a scheme (``socket://``, ``loop://``) or a pty of an emulator (``/dev/pts/``).
+        reset_wait_s: longest wait for the board's first telemetry after opening [s];
+            ``None``: :data:`MEGA_RESET_WAIT_S` for a device path, 0 (no wait) for a URL with a
+            scheme (``socket://``, ``loop://``) or a pty of an emulator (``/dev/pts/``).
+
+    ``boot_telemetry`` is the board's first telemetry (``None`` when the link did not wait) and
+    ``boot_s`` how long the wait took [s].
     """
 
     def __init__(
@@ -52,7 +65,9 @@ class BoardLink:
 
         self.url, self.name = url, name
         self._seq = 0
-        self._lock = threading.Lock()
+        # re-entrant: the SIGINT handler sends neutral from the main thread, which may be
+        # interrupted inside send()
+        self._lock = threading.RLock()
         self.decoder = Decoder()
         try:
             self._port: Any = serial.serial_for_url(
@@ -64,12 +79,41 @@ class BoardLink:
             reset_wait_s = (
                 0.0 if ("://" in url or url.startswith("/dev/pts/")) else MEGA_RESET_WAIT_S
             )
+        self.boot_telemetry: Telemetry | None = None
+        self.boot_s = 0.0
         if reset_wait_s > 0:
-            time.sleep(reset_wait_s)
-        try:
-            self._port.reset_input_buffer()
-        except (serial.SerialException, OSError):
-            pass
+            try:
+                self._await_boot(reset_wait_s)
+            except BaseException:
+                self.close()
+                raise
+        else:
+            try:
+                self._port.reset_input_buffer()
+            except (serial.SerialException, OSError):
+                pass
+
+    def _first_telemetry(self, deadline: float) -> Telemetry | None:
+        while time.monotonic() < deadline:
+            for _, msg in self.receive():
+                if isinstance(msg, Telemetry):
+                    return msg
+        return None
+
+    def _await_boot(self, timeout_s: float) -> None:
+        t0 = time.monotonic()
+        tel = self._first_telemetry(t0 + timeout_s)
+        if tel is None:  # not reset (no DTR): a running board answers a probe
+            self.send(Heartbeat())
+            tel = self._first_telemetry(time.monotonic() + PROBE_S)
+        self.boot_s = time.monotonic() - t0
+        if tel is None:
+            raise LinkError(
+                f"{self.name} ({self.url}): no telemetry within {timeout_s} s of opening (the "
+                f"DTR reset) nor an answer to a HEARTBEAT within {PROBE_S} s; is the firmware "
+                "flashed and the baud rate right?"
+            )
+        self.boot_telemetry = tel
 
     def send(self, msg: Message) -> int:
         """Send ``msg``; returns its sequence number. :class:`LinkError` on failure/timeout."""

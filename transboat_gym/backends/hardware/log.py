@@ -56,7 +56,9 @@ class RunLog:
         flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND
         self._fd = os.open(self.path, flags, 0o644)
         self._efd = os.open(events_path(self.path), flags, 0o644)
-        self._lock = threading.Lock()
+        # re-entrant: the SIGINT handler logs from the main thread, which it may interrupt
+        # inside a write (each line is still one os.write, so lines never interleave)
+        self._lock = threading.RLock()
         self.t0 = time.monotonic()
         self._last_t = -1.0
         self.closed = False

@@ -10,10 +10,15 @@ The layers, from the ESC outward (``docs/design/hardware.md`` has the timing):
    policy does, and tripping on: ``step()`` not called within ``step_timeout_s``; a stale or
    lost pose; the boat outside the geofence; no telemetry within ``link_timeout_s``; a link
    error; a board reporting FAILSAFE or disarmed while it should be armed; low supply.
-   A trip latches a :class:`Fault`; from then on the thrusters get 1500 us while the servos
-   keep their last angle (the hull holds its form) and the magnet holds its state.
+   A trip latches a :class:`Fault`; from then on every sender tick gives the thruster board
+   THRUST 1500 us and every board DISARM (a disarmed board rejects any other thrust, so a
+   stray command cannot restart the thrusters), while the servos keep their last angle (the
+   hull holds its form: DISARM leaves the servo outputs as they are) and the magnet holds its
+   state (the host does not touch it). ``reset()`` re-arms.
 3. the backend raises :class:`HardwareFault` (what, when, why) on the next step, and
-   ``close()``, the context manager, SIGINT and ``atexit`` all send neutral and DISARM.
+   ``close()``, the context manager, SIGINT and ``atexit`` all send neutral and DISARM
+   (SIGINT by setting :attr:`Supervisor.interrupted`, which the sender acts on at its next
+   tick: a signal handler must take no lock the interrupted thread may hold).
 """
 
 from __future__ import annotations
@@ -113,6 +118,9 @@ class Supervisor:
         self._wake = threading.Event()
         self.t0 = time.monotonic()
         self.t_trip: float | None = None
+        self.cycles = 0  # sender ticks completed
+        self.interrupted = False  # set by a signal handler (lock-free); acted on next tick
+        self._interrupt_seen = False
         self._thread = threading.Thread(target=self._run, name="boat-sender", daemon=True)
         self._thread.start()
 
@@ -143,7 +151,11 @@ class Supervisor:
             self.t_trip = None
             self.pulse_us = (NEUTRAL_US,) * 4
             self.telemetry.clear()
+            cycles = self.cycles
         deadline = time.monotonic() + timeout_s
+        # a tick that read the faulted state may still send DISARM: let it finish before ARM
+        while self.cycles < cycles + 2 and time.monotonic() < deadline:
+            time.sleep(0.002)
         while time.monotonic() < deadline:
             for link in self.links:
                 self._send(link, Arm())
@@ -175,6 +187,7 @@ class Supervisor:
                 self.fault = HardwareFault(fault, detail, self.t_trip - self.t0)
                 self._log("fault", fault=fault.value, detail=detail)
             self.pulse_us = (NEUTRAL_US,) * 4
+            self.armed = False
         self._wake.set()
 
     def stop(self, timeout_s: float = 1.0) -> None:
@@ -184,16 +197,41 @@ class Supervisor:
         self.trip(Fault.STOPPED, "closed")
         self._stop.set()
         self._wake.set()
+        # at once from this thread, and again once the sender has ended (its last tick may
+        # have read the set-point before the trip)
+        self._send_neutral_disarm()
         self._thread.join(timeout=timeout_s)
         with self._lock:
             self.armed = False
+            self.telemetry.clear()
+        self._send_neutral_disarm()
+        self._confirm_disarmed(timeout_s=0.1)
+
+    def _confirm_disarmed(self, timeout_s: float) -> bool:
+        """Read (and log) the boards' acknowledgements until each reports disarmed."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            for link in self.links:
+                self._receive(link)  # a dead link raises at once: the sleep below paces it
+            with self._lock:
+                if all(
+                    (t := self.telemetry.get(link.name)) is not None and not t.armed
+                    for link in self.links
+                ):
+                    return True
+            time.sleep(0.001)
+        return False
+
+    def _send_neutral_disarm(self) -> None:
         for link in self.links:
-            for msg in (Thrust((NEUTRAL_US,) * 4), Disarm()):
+            msgs = (Thrust((NEUTRAL_US,) * 4), Disarm()) if link is self.thrusters else (Disarm(),)
+            for msg in msgs:
                 try:
-                    link.send(msg)
-                    self._log("tx", board=link.name, msg=type(msg).__name__)
+                    seq = link.send(msg)
                 except LinkError:
-                    pass  # the board's own watchdog sets neutral within 250 ms
+                    continue  # the board's own watchdog sets neutral within 250 ms
+                fields = {"pulse_us": list(msg.pulse_us)} if isinstance(msg, Thrust) else {}
+                self._log("tx", board=link.name, seq=seq, msg=type(msg).__name__, **fields)
 
     # ------------------------------------------------------------------ the thread
     def _send(self, link: BoardLink, msg: Any) -> None:
@@ -269,10 +307,20 @@ class Supervisor:
             now = time.monotonic()
             if now >= next_t:
                 next_t = max(next_t + self.period, now)
+            if self.interrupted and not self._interrupt_seen:
+                self._interrupt_seen = True
+                self._log("sigint")
+                self.trip(Fault.STOPPED, "SIGINT (Ctrl-C)")
             self._checks(now)
             with self._lock:
                 armed, pulses, angles = self.armed, self.pulse_us, self.angle_cdeg
+                faulted = self.fault is not None
             for link in self.links:
+                if faulted:  # neutral first, then DISARM (servos and magnet hold)
+                    if link is self.thrusters:
+                        self._send(link, Thrust((NEUTRAL_US,) * 4))
+                    self._send(link, Disarm())
+                    continue
                 if not armed:
                     self._send(link, Heartbeat())
                     continue
@@ -282,3 +330,4 @@ class Supervisor:
                     self._send(link, Servo(angles))
             for link in self.links:
                 self._receive(link)
+            self.cycles += 1

@@ -1,0 +1,55 @@
+"""The NMPC closed loop through the digital twin on the tracking square."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import transboat_gym  # noqa: F401  (registers the ids)
+from transboat_gym.backends import make_hardware_env
+
+from .conftest import need_hw_extra
+
+need_hw_extra()
+from transboat_gym.backends.hardware.twin import DigitalTwin  # noqa: E402
+
+STEPS = 800  # one lap: 80 s of the 3 m square at 0.15 m/s
+# at 8x the default step timeout is 0.1 s of wall time; a loaded CI machine can stall a step
+# that long without the loop being at fault (the step timeout has its own tests)
+SAFETY = {"step_timeout_s": 0.5}
+
+
+def _mae(env, steps=STEPS):
+    import baselines
+
+    nmpc = baselines.NMPC(env)
+    obs, info = env.reset(seed=0)
+    state, errs = None, []
+    for k in range(steps):
+        a, state = nmpc.predict(obs, state, episode_start=np.array([k == 0]))
+        obs, _, term, _, info = env.step(a)
+        assert not term
+        errs.append(info["position_error_m"])
+    return float(np.mean(errs[100:]))  # t in [10, 80] s: after the approach
+
+
+@pytest.mark.timeout(30)
+def test_nmpc_tracks_the_square_through_the_twin():
+    """One lap at time_scale 8 (10 s of wall time; the NMPC solves in about 1.5 ms a step):
+    the MAE over t in [10, 80] s below 2 cm and within 150x the pure simulation's (measured:
+    6.4 mm against 0.12 mm; the simulation's error is near the model's own floor, so the
+    factor is large while the twin's error stays at the scale of the Motive filter's lag, the
+    integer pulse widths and a scaled clock's jitter)."""
+    sim = gym.make("TransBoat/Tracking-v0", trajectory="square")
+    q0 = sim.reset(seed=0)[1]["q"]
+    sim_mae = _mae(sim)
+    with DigitalTwin(q0=q0, time_scale=8.0) as twin:
+        cfg = twin.config(safety=SAFETY)
+        env = make_hardware_env("TransBoat/Tracking-v0", cfg, trajectory="square")
+        try:
+            twin_mae = _mae(env)
+        finally:
+            env.close()
+    print(f"NMPC square MAE: twin {1e3 * twin_mae:.2f} mm, sim {1e3 * sim_mae:.3f} mm")
+    assert twin_mae < min(150 * sim_mae, 0.02), (twin_mae, sim_mae)
