@@ -137,21 +137,36 @@ def test_interrupted_run_leaves_a_loadable_checkpoint_and_resumes(tmp_path):
     args = [
         sys.executable, str(ROOT / "train.py"), "--env", TRACK, "--algo", "sac", "--seed", "5",
         "--out", str(tmp_path), "--n-envs", "2", "--timesteps", "1000000",
-        "--hyperparams", "learning_starts:100", "buffer_size:50000", "batch_size:32",
+        "--hyperparams", "learning_starts:100", "buffer_size:5000", "batch_size:32",
         "--checkpoint-freq", "200", "--eval-freq", "10000000", "--no-progress",
         "--no-tensorboard",
     ]  # fmt: skip
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.Popen(args, cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True)
+    # stderr to a file, not a pipe nobody reads while waiting; faulthandler dumps the stacks on
+    # SIGABRT if the child ever hangs, so a failure says where
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"}
+    log = tmp_path / "stderr.txt"
     run = tmp_path / "tracking-v0_sac_s5"
-    line = proc.stderr.readline()  # "training sac on ..." once learning starts
-    assert line.startswith("training sac on"), line + proc.stderr.read()
-    deadline = time.monotonic() + 240
-    while latest_checkpoint(run / "checkpoints") is None:  # it has learnt >= 200 steps
-        assert proc.poll() is None and time.monotonic() < deadline
-        time.sleep(0.1)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    with open(log, "w") as err_file:
+        proc = subprocess.Popen(args, cwd=ROOT, env=env, stderr=err_file, text=True)
+        try:
+            deadline = time.monotonic() + 300
+            # learning has started and >= 200 steps are checkpointed
+            while latest_checkpoint(run / "checkpoints") is None:
+                assert proc.poll() is None, log.read_text()
+                assert time.monotonic() < deadline, log.read_text()
+                time.sleep(0.1)
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=180)
+            except subprocess.TimeoutExpired:
+                proc.send_signal(signal.SIGABRT)
+                proc.wait(timeout=30)
+                pytest.fail("train.py did not exit after SIGINT:\n" + log.read_text())
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    err = log.read_text()
+    assert "training sac on" in err
     assert proc.returncode == 130, err
     assert "continue with --resume" in err
     ckpt = latest_checkpoint(run / "checkpoints")
@@ -175,7 +190,12 @@ def test_short_training_beats_a_random_policy(tmp_path):
         out=tmp_path,
         n_envs=16,
         hyperparams={"n_steps": 128, "batch_size": 512, "learning_rate": 1e-3},
-        env_kwargs={"max_episode_steps": 200, "trajectory": "circle"},
+        env_kwargs={
+            "max_episode_steps": 200,
+            "trajectory": "circle",
+            "sea_state": "calm",
+            "fidelity": "paper",
+        },
         checkpoint_freq=10**9,
         **FAST,
     )

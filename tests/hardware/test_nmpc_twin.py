@@ -23,7 +23,8 @@ SAFETY = {"step_timeout_s": 0.5}
 def _mae(env, steps=STEPS):
     import baselines
 
-    nmpc = baselines.NMPC(env)
+    # the twin's filtered pose can leave a solve at its iteration cap; apply its best iterate
+    nmpc = baselines.NMPC(env, on_failure="apply")
     obs, info = env.reset(seed=0)
     state, errs = None, []
     for k in range(steps):

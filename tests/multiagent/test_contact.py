@@ -1,0 +1,114 @@
+"""Contact physics of the construction core: bounded interpenetration, conserved momentum."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from transboat_gym.multiagent.contact import ContactParams
+from transboat_gym.multiagent.core import ConstructionCore
+from transboat_gym.tasks.bridge import BlockParams
+
+#: the stated bound: the projection's slop plus 1 mm
+MAX_DEPTH_M = ContactParams().slop_m + 0.001
+
+
+def _undamped_core() -> ConstructionCore:
+    """One boat and one block with no hydrodynamic damping at all (``TransBoatParams`` rejects
+    ``X_u = 0``, so the linear damping rows of the kernel's coefficients are zeroed here) and
+    elastic contact."""
+    block = BlockParams(linear_damping_kg_s_m2=0.0, drag_coefficient=0.0)
+    core = ConstructionCore(1, 1, "bridge", block=block, contact=ContactParams(restitution=1.0))
+    core._base[:, 3:, :] = 0.0
+    core.coef[:, 3:, :] = 0.0
+    core.reset(np.random.default_rng(0))
+    core.q[:] = 0.0
+    return core
+
+
+@pytest.mark.parametrize("form", ["contracted", 0.25])
+def test_two_boats_pushed_together_do_not_interpenetrate(form):
+    core = ConstructionCore(2, 1, "bridge", form=form)
+    core.reset(np.random.default_rng(0))
+    r = core.radius[:2].copy()
+    # face to face on the y = 1 line, 5 cm apart, both at full thrust toward each other
+    core.q[:, 0] = [-r[0] - 0.025, 1.0, 0.0, 0.0, 0.0, 0.0]
+    core.q[:, 1] = [r[1] + 0.025, 1.0, np.pi, 0.0, 0.0, 0.0]
+    act = np.zeros((2, 5))
+    act[:, 1] = act[:, 3] = 1.0  # thrusters 2 and 4 push along body x
+    deepest, pressed = 0.0, 0
+    for _ in range(100):
+        core.step(act)
+        d = np.hypot(*(core.q[:2, 1] - core.q[:2, 0]))
+        deepest = max(deepest, r[0] + r[1] - d)
+        pressed += core.depth_found > MAX_DEPTH_M  # the step itself drove them in deeper
+        assert core.depth_left <= MAX_DEPTH_M
+    assert deepest <= MAX_DEPTH_M
+    assert pressed >= 20  # (the frictionless discs slide off each other in the end)
+
+
+@pytest.mark.parametrize(("offset", "yaw", "rel_tol"), [(0.0, 0.0, 1e-13), (0.15, 0.5, 1e-5)])
+def test_momentum_conserved_in_a_boat_block_collision_without_damping(offset, yaw, rel_tol):
+    """Head on, nothing turns and the run conserves momentum to rounding; off-centre both bodies
+    spin and RK4's own truncation error on the rotating bodies (exact dynamics conserve ``R M
+    nu``) shows at 1e-6 relative; the contact itself is exact (next test)."""
+    core = _undamped_core()
+    core.q[:, 0] = [-1.0, 0.0, 0.0, 0.3, 0.0, 0.0]  # surging toward the block
+    core.q[:, 1] = [0.0, offset, yaw, 0.0, 0.0, 0.0]
+    p0 = core.momentum().sum(axis=0)
+    hit = False
+    for _ in range(40):
+        core.step(np.zeros((1, 5)))
+        hit = hit or core.depth_found > 0.0
+    assert hit
+    assert np.hypot(core.q[3, 1], core.q[4, 1]) > 0.05  # the block was pushed
+    p1 = core.momentum().sum(axis=0)
+    np.testing.assert_allclose(p1, p0, rtol=0, atol=rel_tol * np.abs(p0).max())
+
+
+def test_the_contact_resolution_conserves_momentum_exactly():
+    core = _undamped_core()
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        core.q[:, 0] = [-0.75 + rng.uniform(0, 0.05), rng.uniform(-0.3, 0.3),
+                        rng.uniform(-np.pi, np.pi), 0.3, 0.1, rng.uniform(-0.5, 0.5)]  # fmt: skip
+        core.q[:, 1] = [0.0, 0.0, rng.uniform(-np.pi, np.pi), -0.1, 0.0, 0.2]
+        p0 = core.momentum().sum(axis=0)
+        core._settle()
+        assert core.depth_found > 0.0
+        p1 = core.momentum().sum(axis=0)
+        np.testing.assert_allclose(p1, p0, rtol=0, atol=1e-12)
+
+
+def test_elastic_head_on_collision_keeps_kinetic_energy():
+    core = _undamped_core()
+    core.q[:, 0] = [-1.0, 0.0, 0.0, 0.3, 0.0, 0.0]
+    core.q[:, 1] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+    def energy():
+        m = [np.polyval(core.coef[b, 0], core.l[0] if b == 0 else 0.0) for b in range(2)]
+        return sum(0.5 * m[b] * core.q[3, b] ** 2 for b in range(2))
+
+    e0 = energy()
+    for _ in range(40):
+        core.step(np.zeros((1, 5)))
+    assert core.q[3, 1] > 0.0
+    assert energy() == pytest.approx(e0, rel=1e-9)
+
+
+def test_a_placed_block_does_not_move_when_hit():
+    core = ConstructionCore(1, 6, "bridge")
+    core.reset(np.random.default_rng(0))
+    # place block 0 in slot 0 by hand
+    core.q[:3, 1] = core.slots[0]
+    core.step(np.zeros((1, 5)))
+    assert core.slot_of[0] == 0
+    pose = core.q[:3, 1].copy()
+    # ram it at full surge
+    core.q[:, 0] = [core.slots[0, 0] - 0.9, core.slots[0, 1], 0.0, 0.5, 0.0, 0.0]
+    act = np.zeros((1, 5))
+    act[0, 1] = act[0, 3] = 1.0
+    for _ in range(30):
+        core.step(act)
+        assert core.depth_left <= MAX_DEPTH_M
+    np.testing.assert_array_equal(core.q[:3, 1], pose)

@@ -1,0 +1,231 @@
+"""``construction_v0``: a fleet of TransBoats building a floating structure (PettingZoo).
+
+``parallel_env(n_boats=2, n_blocks=6, layout="bridge")`` is the ``ParallelEnv``; ``env(...)``
+its AEC form through PettingZoo's ``parallel_to_aec``; ``raw_env`` the class.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
+
+from .._validate import reject_unknown
+from ..tasks.bridge import BRIDGE_OBS
+from .core import ConstructionCore
+from .kernels import TERMS
+
+__all__ = ["env", "parallel_env", "raw_env"]
+
+DEFAULT_MAX_CYCLES = 6000
+_CORE_OPTIONS = (
+    "form", "dt", "params", "design", "block", "docking", "reward_weights", "contact",
+    "n_near_boats", "n_near_blocks",
+)  # fmt: skip
+_RENDER_MODES: tuple[str, ...] = ()
+_TEAM = TERMS[:2]
+
+
+class raw_env(ParallelEnv):
+    """A fleet of ``n_boats`` TransBoats building a bridge or a platform from floating blocks.
+
+    ## Description
+    The single-boat ``TransBoat/Bridge-v0`` task (the paper's Section V-D) with ``n_boats``
+    (1-8) boats sharing ``n_blocks`` blocks. All blocks float from the start in a depot by the
+    ``-x`` wall (faces toward the pool centre); any boat may capture any free block with its
+    magnet (``Bridge-v0``'s docking envelope; one boat per block) and carry it to the structure,
+    where it attaches to the nearest fillable slot (free, its neighbour toward the row's anchored
+    end placed) within 4 cm and 10 deg. ``layout="bridge"``: one row (``Bridge-v0``'s slots);
+    ``layout="platform"``: ``design.platform_rows`` rows side by side. Boats (discs) and blocks
+    (rectangles) collide: impulses with restitution and a position projection
+    (``multiagent.contact``, ``docs/design/multiagent.md``). Every boat and block of the env is
+    advanced by one batched call of the Fossen kernel per step. Paper model, calm water.
+
+    ## Action Space
+    Per agent, ``Box(-1, 1, (5,))`` (``(6,)`` with ``form="free"``), as ``Bridge-v0``: thrusters
+    1-4, (the expansion command), the magnet (on for ``> 0``).
+
+    ## Observation Space
+    Per agent, ``Box`` float32: ``Bridge-v0``'s 18 entries (``tasks.bridge.BRIDGE_OBS``: the
+    target, the boat's velocities, the target block, roll/pitch (0), carrying, docked, the
+    fraction of slots filled, ``l``, magnet), the last action, then the nearest
+    ``n_near_boats`` other boats (present, ``dx, dy`` body frame [m], sin/cos of the yaw
+    difference, relative velocity ``du, dv`` body frame [m/s], their ``l`` [m]) and the nearest
+    ``n_near_blocks`` blocks other than its own (present, ``dx, dy``, sin/cos, carried, placed),
+    zero-padded. Picking, the target is the nearest free block's face; carrying, the nearest
+    fillable slot. Clipped to the bounds.
+
+    ## Rewards
+    ``reward = team + own``: the team's ``placement`` and ``placement_error`` (every agent gets
+    the whole team's, for any block attached) and the boat's own ``progress``, ``pickup``,
+    ``effort``, ``collision`` (``-w`` per step in contact with a body; the contact itself is
+    simulated) and ``wall`` (``Bridge-v0``'s weights). ``infos[agent]["reward_terms"]`` holds
+    each; ``team_reward`` and ``own_reward`` their sums.
+
+    ## Episode End
+    Every agent terminates when every slot is filled (``is_success``); an agent whose hull (or
+    carried block) touches the pool wall terminates alone (its boat drifts on, passive, as an
+    obstacle; agents never revive); all truncate after ``max_cycles`` steps (6000 = 600 s).
+
+    ## Arguments
+    ``n_boats`` (1-8, and as many as the pool holds at their start spots), ``n_blocks``,
+    ``layout`` (``bridge | platform``), ``form`` (``contracted | expanded | free`` or ``l`` in
+    m), ``dt``, ``params``, ``design`` (``multiagent.layout.ConstructionDesign``), ``block``,
+    ``docking``, ``reward_weights`` (``tasks.bridge.BridgeWeights``), ``contact``
+    (``multiagent.contact.ContactParams``), ``n_near_boats`` (3), ``n_near_blocks`` (4),
+    ``max_cycles``.
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    metadata = {"name": "transboat_construction_v0", "render_modes": list(_RENDER_MODES),
+                "is_parallelizable": True}  # fmt: skip
+
+    def __init__(
+        self,
+        n_boats: int = 2,
+        n_blocks: int = 6,
+        layout: str = "bridge",
+        *,
+        max_cycles: int = DEFAULT_MAX_CYCLES,
+        render_mode: str | None = None,
+        **options: Any,
+    ) -> None:
+        reject_unknown(options, _CORE_OPTIONS, "construction_v0 option")
+        if render_mode is not None:
+            raise ValueError(f"render_mode {render_mode!r} is not supported; valid ones: None")
+        if (
+            isinstance(max_cycles, bool)
+            or not isinstance(max_cycles, (int, np.integer))
+            or (max_cycles < 1)
+        ):
+            raise ValueError(f"max_cycles must be a positive integer, got {max_cycles!r}")
+        self.render_mode = None
+        self.max_cycles = int(max_cycles)
+        self.core = ConstructionCore(n_boats, n_blocks, layout, **options)
+        c = self.core
+        self.possible_agents = [f"boat_{i}" for i in range(c.K)]
+        self.agents: list[str] = []
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        lo, hi = c.obs_low.astype(np.float32), c.obs_high.astype(np.float32)
+        self.observation_spaces = {
+            a: spaces.Box(lo, hi, dtype=np.float32) for a in self.possible_agents
+        }
+        self.action_spaces = {
+            a: spaces.Box(-1.0, 1.0, shape=(c.n_act,), dtype=np.float32)
+            for a in self.possible_agents
+        }
+        self.obs_names = (
+            BRIDGE_OBS + c.boats.action_names
+            + tuple(f"boat{k}_{n}" for k in range(c.n_near_boats)
+                    for n in ("present", "dx", "dy", "sin", "cos", "du", "dv", "l"))
+            + tuple(f"block{k}_{n}" for k in range(c.n_near_blocks)
+                    for n in ("present", "dx", "dy", "sin", "cos", "carried", "placed"))
+        )  # fmt: skip
+        self._rng = np.random.default_rng()
+        self._cycles = 0
+        self._actions = np.zeros((c.K, c.n_act))
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Box:
+        return self.action_spaces[agent]
+
+    # ------------------------------------------------------------------ API
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self.core.reset(self._rng)
+        self._cycles = 0
+        self.agents = list(self.possible_agents)
+        return self._observations(), self._infos()
+
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        c = self.core
+        if not self.agents:  # SuperSuit's black_death_v3 steps once more after the last end
+            if actions:
+                raise ValueError(f"no live agents to take actions {sorted(actions)}; reset()")
+            return {}, {}, {}, {}, {}
+        unknown = set(actions) - set(self.agents)
+        if unknown:
+            raise ValueError(
+                f"actions for agents that are not live: {sorted(unknown)}; live: {self.agents}"
+            )
+        a = self._actions
+        a[:] = 0.0
+        for agent, act in actions.items():
+            arr = np.asarray(act, dtype=np.float64)
+            if arr.shape != (c.n_act,):
+                raise ValueError(f"action of {agent} must have shape ({c.n_act},), got {arr.shape}")
+            a[self._index[agent]] = arr
+        c.step(a)
+        self._cycles += 1
+        done = c.success
+        trunc = self._cycles >= self.max_cycles
+        live = self.agents
+        rewards = {ag: float(c.reward[self._index[ag]]) for ag in live}
+        terms = {ag: bool(done or c.wall_hit[self._index[ag]]) for ag in live}
+        truncs = dict.fromkeys(live, trunc)
+        obs, infos = self._observations(), self._infos()
+        for ag in live:
+            if terms[ag] or trunc:
+                c.alive[self._index[ag]] = False
+        self.agents = [ag for ag in live if not (terms[ag] or trunc)]
+        return obs, rewards, terms, truncs, infos
+
+    def close(self) -> None:
+        pass
+
+    def render(self) -> None:
+        return None
+
+    def state(self) -> np.ndarray:
+        """The global state: every lane's ``q`` [m, m, rad, m/s, m/s, rad/s], flattened."""
+        return self.core.q.T.astype(np.float32).ravel()
+
+    # ------------------------------------------------------------------ helpers
+    def _observations(self) -> dict[str, np.ndarray]:
+        obs = self.core.obs.astype(np.float32)
+        return {ag: obs[self._index[ag]] for ag in self.agents}
+
+    def _infos(self) -> dict[str, dict[str, Any]]:
+        c = self.core
+        terms, energy, t = c.terms.tolist(), c.energy.tolist(), c.t.tolist()
+        carried, held, touched = c.carried.tolist(), c.held.tolist(), c.touched.tolist()
+        placed, success = int(c.n_filled), bool(c.success)
+        out = {}
+        for ag in self.agents:
+            i = self._index[ag]
+            ti = terms[i]
+            team = ti[0] + ti[1]
+            out[ag] = {
+                "reward_terms": dict(zip(TERMS, ti, strict=True)),
+                "team_reward": team,
+                "own_reward": sum(ti) - team,
+                "blocks_placed": placed,
+                "is_success": success,
+                "carrying": carried[i],
+                "docked": held[i],
+                "in_contact": touched[i] > 0,
+                "energy_j": energy[i],
+                "time_s": t[i],
+            }
+        return out
+
+
+def parallel_env(n_boats: int = 2, n_blocks: int = 6, layout: str = "bridge", **kwargs: Any):
+    """The ``ParallelEnv`` (see :class:`raw_env`)."""
+    return raw_env(n_boats=n_boats, n_blocks=n_blocks, layout=layout, **kwargs)
+
+
+def env(n_boats: int = 2, n_blocks: int = 6, layout: str = "bridge", **kwargs: Any):
+    """The AEC form, through PettingZoo's ``parallel_to_aec``."""
+    return parallel_to_aec(parallel_env(n_boats=n_boats, n_blocks=n_blocks, layout=layout,
+                                        **kwargs))  # fmt: skip

@@ -1,0 +1,288 @@
+"""The batched core of the construction env: ``K`` boats and ``M`` blocks as the lanes of one
+state array, stepped by one call of the Fossen kernel per control step, then the contacts and
+the task's kernels. No PettingZoo here (``construction_v0`` wires it).
+
+Per step: ``construction_forces`` (magnet pulls, carried-block drag) -> the boats' actions
+decoded (``envs.actions``) -> ``dynamics.kernels.plant_step_soa`` on all ``K + M`` lanes (the
+boats with their per-boat Eq. (18) coefficients, a carried block's added in; the blocks with
+their constant coefficients, zero thrust and their quadratic drag) -> ``settle`` (fixed bodies,
+carried blocks) -> ``contact.resolve_contacts`` -> ``construction_transition`` ->
+``construction_observe``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..dynamics import kernels as dyn
+from ..dynamics import mechanism
+from ..dynamics.params import load_params
+from ..dynamics.waves import HULL
+from ..envs.actions import check_action_batch, decode_actions, servo_expansion
+from ..envs.boats import BoatBatch
+from ..envs.bridge import _quadratic, _typed
+from ..tasks import bridge as task
+from ..tasks.docking import DockingParams
+from ..tasks.references import POOL_HALF_SIZE_M
+from . import kernels as mk
+from .contact import ContactParams, resolve_contacts
+from .layout import ConstructionDesign, Layout, parse_layout
+
+__all__ = ["MAX_BOATS", "ConstructionCore"]
+
+MAX_BOATS = 8
+_HULL_HALF0 = mechanism.CONTRACTED_BOAT_LENGTH_M / 2
+_NO_CURRENT = np.zeros((2, 1))
+#: bounds of the neighbour features (present, dx, dy, sin, cos, du, dv, l) and
+#: (present, dx, dy, sin, cos, carried, placed)
+_BOAT_HIGH = np.array([1, 10, 10, 1, 1, 6, 6, 0.5])
+_BOAT_LOW = np.array([0, -10, -10, -1, -1, -6, -6, 0])
+_BLOCK_HIGH = np.array([1, 10, 10, 1, 1, 1, 1])
+_BLOCK_LOW = np.array([0, -10, -10, -1, -1, 0, 0])
+
+
+def _count(value: Any, name: str, lo: int, hi: int | None) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    if value < lo or (hi is not None and value > hi):
+        allowed = f"{lo}..{hi}" if hi is not None else f">= {lo}"
+        raise ValueError(f"{name}={value} is out of range; allowed: {allowed}")
+    return int(value)
+
+
+class ConstructionCore:
+    """``n_boats`` boats building ``layout`` from ``n_blocks`` blocks (see
+    ``construction_v0.raw_env`` for the options)."""
+
+    def __init__(
+        self,
+        n_boats: int = 2,
+        n_blocks: int = 6,
+        layout: Any = "bridge",
+        *,
+        form: Any = "contracted",
+        dt: float = 0.1,
+        params: Any = None,
+        design: ConstructionDesign | None = None,
+        block: task.BlockParams | None = None,
+        docking: DockingParams | None = None,
+        reward_weights: task.BridgeWeights | None = None,
+        contact: ContactParams | None = None,
+        n_near_boats: int = 3,
+        n_near_blocks: int = 4,
+    ) -> None:
+        K = _count(n_boats, "n_boats", 1, MAX_BOATS)
+        M = _count(n_blocks, "n_blocks", 1, None)
+        self.layout: Layout = parse_layout(layout)
+        self.n_near_boats = _count(n_near_boats, "n_near_boats", 0, 7)
+        self.n_near_blocks = _count(n_near_blocks, "n_near_blocks", 0, 32)
+        self.design: ConstructionDesign = _typed(design, ConstructionDesign, "design")
+        self.block: task.BlockParams = _typed(block, task.BlockParams, "block")
+        self.docking: DockingParams = _typed(docking, DockingParams, "docking")
+        self.weights: task.BridgeWeights = _typed(
+            reward_weights, task.BridgeWeights, "reward_weights"
+        )
+        self.contact: ContactParams = _typed(contact, ContactParams, "contact")
+        # the boats' options, parsed and checked by the single envs' own code
+        self.boats = BoatBatch(
+            K, form=form, dt=dt, params=_quadratic(load_params(params)),
+            extra_actions=("magnet",),
+        )  # fmt: skip
+        bb = self.boats
+        self.K, self.M, self.B = K, M, K + M
+        self.dt, self.L0, self.n_act = bb.dt, bb.L0, bb.n_act
+        self.mag_col = self.n_act - 1
+        d = self.design
+        self.slots = np.ascontiguousarray(d.slots(self.layout, M, self.block))
+        self.pred = d.predecessors(self.layout, M)
+        self.depot = d.depot(M, self.block, POOL_HALF_SIZE_M)
+        self._check_fits(np.concatenate([self.slots, self.depot]))
+        radius0 = _HULL_HALF0 + bb.form.l_m
+        spots = d.start_spots(
+            np.concatenate([self.slots, self.depot]), self.block, radius0, POOL_HALF_SIZE_M
+        )
+        if K > len(spots):
+            raise ValueError(
+                f"n_boats={K} does not fit: the pool holds at most {len(spots)} "
+                f"{bb.form.mode.value} boats beside a {self.layout.value} of {M} blocks and its "
+                f"depot; allowed: n_boats in 1..{len(spots)} (or fewer blocks, the contracted "
+                "form, another design)"
+            )
+        self.spots = spots[:K]
+        bridge_design = task.BridgeDesign(
+            n_blocks=M, attach_tolerance_m=d.attach_tolerance_m,
+            attach_tolerance_rad=d.attach_tolerance_rad, pickup_x_m=float(self.depot[0, 0]),
+            pickup_y_m=float(self.depot[0, 1]), pickup_heading_rad=float(self.depot[0, 2]),
+        )  # fmt: skip
+        self._P = self.docking.pack(self.L0, HULL.outrigger_radial_m / 2)
+        self._D = task.pack(bridge_design, self.block, POOL_HALF_SIZE_M, _HULL_HALF0, self.L0)
+        self._w = self.weights.as_array()
+        self._cp = self.contact.pack(POOL_HALF_SIZE_M)
+
+        kc = bb.coef.shape[2]
+        carry0 = self.L0 + self.docking.interface_offset_m + self.block.width_m / 2
+        self._delta = task.carry_delta(self.block, carry0, kc)
+        self._base = np.array(np.broadcast_to(bb.coef, (K, 6, kc)))
+        self.coef = np.zeros((self.B, 6, kc))
+        self.coef[K:, :, -1] = self.block.coefficients()[0, :, 0]
+        self.quad = np.zeros((3, self.B))
+        self.quad[:, K:] = np.array(self.block.quadratic())[:, None]
+        self.radius = np.zeros(self.B)
+        self.half = np.array([self.block.length_m / 2, self.block.width_m / 2])
+
+        B = self.B
+        self.q = np.zeros((6, B))
+        self.f = np.zeros((4, B))
+        self.l_step = np.zeros(B)
+        self.l = np.zeros(K)
+        self._l_mid = np.zeros(K)
+        self._f_boats = np.zeros((4, K))
+        self.t, self.steps = np.zeros(K), np.zeros(K, dtype=np.int64)
+        self.action = np.zeros((K, self.n_act))
+        self.tau = np.zeros((3, B))
+        self.owner = np.zeros(B, dtype=np.int64)
+        self.inv = np.zeros((3, B))
+        self.touched = np.zeros(B, dtype=np.int64)
+        self._depth = np.zeros(1)
+        self.closing0, self.pick = np.zeros(K), np.zeros(K, dtype=np.int64)
+        self.carried = np.full(K, -1, dtype=np.int64)
+        self.carrier = np.full(M, -1, dtype=np.int64)
+        self.held, self.alive = np.zeros(K, dtype=np.bool_), np.ones(K, dtype=np.bool_)
+        self.hold = np.zeros((3, K))
+        self.slot_of = np.full(M, -1, dtype=np.int64)
+        self.filled = np.full(M, -1, dtype=np.int64)
+        self.place_pose, self.place_err = np.zeros((M, 3)), np.zeros(M)
+        self.energy, self.d_last = np.zeros(K), np.zeros(K)
+        self.key_last = np.zeros(K, dtype=np.int64)
+        self.terms = np.zeros((K, mk.N_TERMS))
+        self.reward = np.zeros(K)
+        self.wall_hit = np.zeros(K, dtype=np.bool_)
+        self.n_filled = 0
+        self.depth_left = 0.0  # deepest penetration after the last contact resolution [m]
+        self.depth_found = 0.0  # ... and before it
+        nb, nk = self.n_near_boats, self.n_near_blocks
+        lo = np.concatenate([task.OBS_LOW, -np.ones(self.n_act), np.tile(_BOAT_LOW, nb),
+                             np.tile(_BLOCK_LOW, nk)])  # fmt: skip
+        hi = np.concatenate([task.OBS_HIGH, np.ones(self.n_act), np.tile(_BOAT_HIGH, nb),
+                             np.tile(_BLOCK_HIGH, nk)])  # fmt: skip
+        self.obs_low = np.ascontiguousarray(lo, dtype=np.float64)
+        self.obs_high = np.ascontiguousarray(hi, dtype=np.float64)
+        self.obs = np.zeros((K, len(lo)))
+
+    def _check_fits(self, poses: np.ndarray) -> None:
+        half = 0.5 * float(np.hypot(self.block.length_m, self.block.width_m))
+        for k, (x, y, _) in enumerate(poses):
+            if max(abs(x), abs(y)) + half > POOL_HALF_SIZE_M:
+                what = f"slot {k}" if k < self.M else f"depot place {k - self.M}"
+                raise ValueError(
+                    f"a {self.layout.value} of n_blocks={self.M} does not fit the pool "
+                    f"(+-{POOL_HALF_SIZE_M} m): {what} lies at ({x:.2f}, {y:.2f}) m; use fewer "
+                    "blocks, the platform layout, or another design"
+                )
+
+    # ------------------------------------------------------------------ reset and step
+    def reset(self, rng: np.random.Generator) -> None:
+        """Boats at their start spots (uniform noise, drawn boat by boat: x, y, psi), blocks
+        at rest in the depot, nothing carried or placed."""
+        d, K = self.design, self.K
+        scale = np.array([d.start_noise_m, d.start_noise_m, d.start_noise_rad])
+        self.q[:] = 0.0
+        for i in range(K):
+            noise = rng.uniform(-1.0, 1.0, 3) * scale
+            self.q[:2, i] = self.spots[i] + noise[:2]
+            self.q[2, i] = d.start_heading_rad + noise[2]
+        self.q[:3, K:] = self.depot.T
+        self.l[:] = self.boats.form.l_m
+        self.coef[:K] = self._base
+        self.radius[:K] = _HULL_HALF0 + self.l
+        for arr in (self.t, self.steps, self.action, self.energy, self.terms, self.reward,
+                    self.place_err, self.tau):  # fmt: skip
+            arr[...] = 0
+        for arr in (self.carried, self.carrier, self.slot_of, self.filled):
+            arr[:] = -1
+        self.held[:], self.alive[:], self.wall_hit[:] = False, True, False
+        self.n_filled = 0
+        self._settle()
+        mk.init_progress(
+            self.q, self.l, K, self.carried, self.carrier, self.slot_of, self.filled,
+            self.pred, self.slots, self._P, self._D, self.key_last, self.d_last,
+        )  # fmt: skip
+        self.observe()
+
+    def step(self, action: Any) -> None:
+        """Advance by ``dt`` with ``action (K, n_act)`` (dead boats' rows are ignored)."""
+        K = self.K
+        a = check_action_batch(action, K, self.n_act)
+        a = np.where(self.alive[:, None], a, 0.0)
+        if self.boats.form.free:  # a dead boat keeps its expansion
+            a[~self.alive, 4] = 4.0 * self.l[~self.alive] - 1.0
+        mk.construction_forces(
+            self.q, self.l, a, self.mag_col, K, self.carried, self.held, self.alive,
+            self.carrier, self.slot_of, self._base, self._P, self._D, self.dt, self.tau,
+            self.closing0, self.pick,
+        )  # fmt: skip
+        bb = self.boats
+        if decode_actions(a, bb.f_pos, bb.f_neg, self.action, self._f_boats, self.t, self.steps,
+                          self.dt):  # fmt: skip
+            self.t -= self.dt
+            self.steps -= 1
+            raise ValueError("action must be finite, got NaN or inf")
+        self.f[:, :K] = self._f_boats
+        l_mid = self.l
+        if bb.form.free:
+            l_mid = self._l_mid
+            servo_expansion(self.action, 4, self.l, bb._servo_step, l_mid)
+            self.radius[:K] = _HULL_HALF0 + self.l
+        self.l_step[:K] = l_mid
+        # every boat and block of the env in one call of the Fossen kernel
+        dyn.plant_step_soa(
+            self.q, self.f, self.l_step, self.dt, self.coef, self.L0, self.tau, _NO_CURRENT,
+            self.quad, self.q,
+        )  # fmt: skip
+        self._settle()
+        self.n_filled = mk.construction_transition(
+            self.q, self.l, self.f, self.action, self.mag_col, K, self.closing0, self.pick,
+            self.touched, self.carried, self.carrier, self.held, self.hold, self.alive,
+            self.slot_of, self.filled, self.pred, self.place_pose, self.place_err, self.slots,
+            self.coef, self._base, self._delta, self._P, self._D, self._w, self.dt,
+            self.energy, self.d_last, self.key_last, self.terms, self.reward, self.wall_hit,
+        )  # fmt: skip
+        self.observe()
+
+    def _settle(self) -> None:
+        mk.settle(
+            self.q, self.l, self.K, self.carried, self.held, self.hold, self.slot_of,
+            self.place_pose, self.coef, self._P, self._D, self.owner, self.inv,
+        )  # fmt: skip
+        self.depth_left = resolve_contacts(
+            self.q, self.radius, self.half, self.owner, self.inv, self._cp, self.touched,
+            self._depth,
+        )  # fmt: skip
+        self.depth_found = float(self._depth[0])
+
+    def observe(self) -> None:
+        mk.construction_observe(
+            self.q, self.l, self.action, self.mag_col, self.K, self.carried, self.carrier,
+            self.held, self.slot_of, self.filled, self.pred, self.slots, self._P, self._D,
+            self.obs_low, self.obs_high, self.n_near_boats, self.n_near_blocks, self.obs,
+        )  # fmt: skip
+
+    # ------------------------------------------------------------------ info
+    @property
+    def success(self) -> bool:
+        return self.n_filled == self.M
+
+    def momentum(self) -> np.ndarray:
+        """Pool-frame generalised momentum ``R M nu`` of every body ``(B, 2)`` [kg m/s] (a
+        carried block's is in its boat's combined mass)."""
+        out = np.zeros((self.B, 2))
+        for b in range(self.B):
+            lb = self.l[b] if b < self.K else 0.0
+            m1 = np.polyval(self.coef[b, 0], lb)
+            m2 = np.polyval(self.coef[b, 1], lb)
+            c, s = np.cos(self.q[2, b]), np.sin(self.q[2, b])
+            pu, pv = m1 * self.q[3, b], m2 * self.q[4, b]
+            out[b] = c * pu - s * pv, s * pu + c * pv
+        return out

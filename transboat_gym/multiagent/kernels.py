@@ -1,0 +1,398 @@
+"""The construction task as batched numba kernels over one lane array ``q (6, K + M)``: boats in
+lanes ``0 .. K-1``, blocks in lanes ``K .. K+M-1``.
+
+The single-boat bridge task's pieces (``tasks.bridge``: the interface against a block's face,
+capture, the carried block's pose, the wall, the packed array ``D``; ``tasks.docking``: the
+magnet's pull and the capture envelope) are called here on one boat lane and one block lane
+(numpy views of one column), so the rules are those of ``Bridge-v0``. What is new: any boat may
+take any free block (one boat per block), slots are filled in row order (``pred``), the
+placement terms are the team's, and the observation lists the nearest boats and blocks.
+
+After editing ``tasks/bridge.py`` or ``tasks/docking.py``, touch this file (numba caches a
+kernel keyed on its own file only; their functions are inlined here).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..tasks.bridge import (
+    HALF_L,
+    HALF_W,
+    HULL_HALF0,
+    L0,
+    M11,
+    N_BLOCKS,
+    NRR,
+    POOL_HALF,
+    TOL_POS,
+    TOL_YAW,
+    XUU,
+    YVV,
+    _capture,
+    _carry_pose,
+    _horner,
+    _keep_in_pool,
+    _pickup,
+    _set_coef,
+    _wrap_half,
+)  # fmt: skip
+from ..tasks.docking import ARM0, capture_ok, magnet_pull
+
+__all__ = [
+    "N_TERMS",
+    "TERMS",
+    "construction_forces",
+    "construction_observe",
+    "construction_transition",
+    "init_progress",
+    "settle",
+]  # fmt: skip
+
+#: Reward terms: the team's (the same for every boat) then the boat's own.
+TERMS: tuple[str, ...] = (
+    "placement", "placement_error", "progress", "pickup", "effort", "collision", "wall",
+)  # fmt: skip
+N_TERMS = len(TERMS)
+_N_BOAT_FEATURES = 8  # present, dx, dy, sin dpsi, cos dpsi, du, dv, l
+_N_BLOCK_FEATURES = 7  # present, dx, dy, sin dpsi, cos dpsi, carried, placed
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _nearest_free(q, i, K, M, l, carrier, slot_of, P, D):
+    """The free block whose face centre is nearest boat ``i``'s interface (-1: none)."""
+    best, bj = 1e300, -1
+    for j in range(M):
+        if carrier[j] >= 0 or slot_of[j] >= 0:
+            continue
+        g = _pickup(q[0, i], q[1, i], q[2, i], q[3, i], q[4, i], q[5, i], 0.0, 0.0, l[i], q,
+                    K + j, P, D)  # fmt: skip
+        d = (g[9] - g[7]) ** 2 + (g[10] - g[8]) ** 2
+        if d < best:
+            best, bj = d, j
+    return bj
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _open_slot(x, y, filled, pred, slots):
+    """The fillable slot (free, its predecessor placed) nearest ``(x, y)`` (-1: none)."""
+    best, bk = 1e300, -1
+    for k in range(slots.shape[0]):
+        if filled[k] >= 0 or (pred[k] >= 0 and filled[pred[k]] < 0):
+            continue
+        d = (slots[k, 0] - x) ** 2 + (slots[k, 1] - y) ** 2
+        if d < best:
+            best, bk = d, k
+    return bk
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _target(q, i, K, M, l, carried, carrier, slot_of, filled, pred, slots, P, D):
+    """Boat ``i``'s target ``(key, dx, dy, yaw error, distance, block)``, ``(dx, dy)`` pool
+    frame: the nearest free block's face (picking) or the nearest fillable slot (carrying);
+    ``key`` names it, so that progress is not paid across a change of target."""
+    j = carried[i]
+    if j >= 0:
+        k = _open_slot(q[0, K + j], q[1, K + j], filled, pred, slots)
+        if k < 0:
+            return -1, 0.0, 0.0, 0.0, 0.0, j
+        dx, dy = slots[k, 0] - q[0, K + j], slots[k, 1] - q[1, K + j]
+        e = _wrap_half(q[2, i] + 0.5 * math.pi - slots[k, 2])
+        return 2 * (M * j + k) + 1, dx, dy, e, math.sqrt(dx * dx + dy * dy), j
+    j = _nearest_free(q, i, K, M, l, carrier, slot_of, P, D)
+    if j < 0:
+        return -1, 0.0, 0.0, 0.0, 0.0, -1
+    g = _pickup(q[0, i], q[1, i], q[2, i], q[3, i], q[4, i], q[5, i], 0.0, 0.0, l[i], q, K + j,
+                P, D)  # fmt: skip
+    dx, dy = g[9] - g[7], g[10] - g[8]
+    return 2 * j, dx, dy, g[2], math.sqrt(dx * dx + dy * dy), j
+
+
+@njit(cache=True, error_model="numpy")
+def init_progress(q, l, K, carried, carrier, slot_of, filled, pred, slots, P, D, key, dist):
+    """The progress term's potential at a reset: each boat's target and distance to it."""
+    M = q.shape[1] - K
+    for i in range(K):
+        g = _target(q, i, K, M, l, carried, carrier, slot_of, filled, pred, slots, P, D)
+        key[i], dist[i] = g[0], g[4]
+
+
+@njit(cache=True, error_model="numpy")
+def construction_forces(
+    q, l, action, mag_col, K, carried, held, alive, carrier, slot_of, base, P, D, dt, tau,
+    closing0, pick,
+):  # fmt: skip
+    """Body-frame forces ``tau (3, K + M)`` over the coming step, from the state before it (as
+    ``tasks.bridge.bridge_forces``): the magnet's pull between a boat's interface and the face
+    of the free block nearest it (``pick (K,)``, -1 if none), capped at ``2 mu d / dt^2``; a
+    carried block's quadratic drag on its boat. ``closing0 (K,)``: the interface's closing speed
+    on that face before the step. Returns the number of bodies with a force."""
+    M = q.shape[1] - K
+    tau[:, :] = 0.0
+    forced = 0
+    for i in range(K):
+        closing0[i] = 0.0
+        pick[i] = -1
+        if carried[i] >= 0:
+            d = l[i] + P[ARM0] + D[HALF_W]
+            uk, vk, rk = q[4, i] + q[5, i] * d, -q[3, i], q[5, i]
+            fxk, fyk = -D[XUU] * abs(uk) * uk, -D[YVV] * abs(vk) * vk
+            tau[0, i], tau[1, i] = -fyk, fxk
+            tau[2, i] = -D[NRR] * abs(rk) * rk + d * fxk
+            forced += 1
+            continue
+        if not alive[i] or held[i]:
+            continue
+        j = _nearest_free(q, i, K, M, l, carrier, slot_of, P, D)
+        pick[i] = j
+        if j < 0:
+            continue
+        b = K + j
+        psi = q[2, i]
+        g = _pickup(q[0, i], q[1, i], psi, q[3, i], q[4, i], q[5, i], 0.0, 0.0, l[i], q, b, P,
+                    D)  # fmt: skip
+        gap, lat, e, a, hy, fx, fy = g[0], g[1], g[2], g[5], g[6], g[9], g[10]
+        closing0[i] = g[3]
+        if not action[i, mag_col] > 0.0 or math.cos(e) <= 0.0:
+            continue
+        fn, ft = magnet_pull(gap, lat, P)
+        if fn == 0.0 and ft == 0.0:
+            continue
+        mb = _horner(base, i, 0, l[i])
+        cap = 2.0 * mb * D[M11] / (mb + D[M11]) * math.sqrt(max(gap, 0.0) ** 2 + lat * lat)
+        cap /= dt * dt
+        f = math.sqrt(fn * fn + ft * ft)
+        if f > cap:
+            fn, ft = fn * cap / f, ft * cap / f
+        pb = q[2, b]
+        nx, ny = -math.sin(pb), math.cos(pb)
+        Fx, Fy = fn * nx - ft * ny, fn * ny + ft * nx  # on the interface, pool frame
+        c, s = math.cos(psi), math.sin(psi)
+        X, Y = c * Fx + s * Fy, -s * Fx + c * Fy
+        tau[0, i] += X
+        tau[1, i] += Y
+        tau[2, i] += a * Y - hy * X
+        cx, cy = fx - lat * ny - q[0, b], fy + lat * nx - q[1, b]
+        cb, sb = math.cos(pb), math.sin(pb)
+        tau[0, b] -= cb * Fx + sb * Fy
+        tau[1, b] -= -sb * Fx + cb * Fy
+        tau[2, b] -= cx * Fy - cy * Fx
+        forced += 2
+    return forced
+
+
+@njit(cache=True, error_model="numpy")
+def settle(q, l, K, carried, held, hold, slot_of, place_pose, coef, P, D, owner, inv):
+    """After the physics step: fixed bodies back at their poses (a placed block, a boat docked
+    to one), carried blocks rigid with their boats; the contact solver's ``owner (K + M,)`` and
+    inverse masses ``inv (3, K + M)`` (0 for a fixed body)."""
+    B = q.shape[1]
+    for b in range(B):
+        owner[b] = b
+        fixed = False
+        if b < K:
+            if held[b]:
+                q[0, b], q[1, b], q[2, b] = hold[0, b], hold[1, b], hold[2, b]
+                q[3, b] = q[4, b] = q[5, b] = 0.0
+                fixed = True
+            lb = l[b]
+        else:
+            j = b - K
+            if slot_of[j] >= 0:
+                q[0, b], q[1, b], q[2, b] = place_pose[j, 0], place_pose[j, 1], place_pose[j, 2]
+                q[3, b] = q[4, b] = q[5, b] = 0.0
+                fixed = True
+            lb = 0.0
+        for a in range(3):
+            inv[a, b] = 0.0 if fixed else 1.0 / _horner(coef, b, a, lb)
+    for i in range(K):
+        j = carried[i]
+        if j >= 0:
+            _carry_pose(q[:, i : i + 1], 0, l[i], q[:, K + j : K + j + 1], P, D)
+            owner[K + j] = i
+
+
+@njit(cache=True, error_model="numpy")
+def construction_transition(
+    q, l, f, action, mag_col, K, closing0, pick, touched, carried, carrier, held, hold, alive,
+    slot_of, filled, pred, place_pose, place_err, slots, coef, base, delta, P, D, weights,
+    dt, energy, d_last, key_last, terms, reward, wall_hit,
+):  # fmt: skip
+    """Release, capture, attachment, energy, reward terms ``terms (K, N_TERMS)`` and
+    ``reward (K,)``, and ``wall_hit (K,)``, after the step and the contacts. The magnet command
+    of the step captures or lets go at its end (``tasks.bridge.bridge_transition``'s rules).
+    Returns the number of filled slots."""
+    M = q.shape[1] - K
+    for i in range(K):
+        terms[i, :] = 0.0
+    for i in range(K):
+        magnet_on = action[i, mag_col] > 0.0 and alive[i]
+        if held[i]:
+            held[i] = magnet_on
+        j = carried[i]
+        if j >= 0 and not magnet_on:  # let go: the block floats on with its velocity
+            carried[i], carrier[j] = -1, -1
+            _set_coef(coef, base, delta, i, False)
+            terms[i, 3] = -weights[1]
+        elif j < 0 and magnet_on and not held[i] and pick[i] >= 0 and carrier[pick[i]] < 0:
+            b = K + pick[i]
+            g = _pickup(q[0, i], q[1, i], q[2, i], q[3, i], q[4, i], q[5, i], 0.0, 0.0, l[i],
+                        q, b, P, D)  # fmt: skip
+            if capture_ok(True, g[0], g[1], math.cos(g[2]), closing0[i], g[4], P):
+                _capture(q[:, i : i + 1], 0, l[i], q[:, b : b + 1], base[i : i + 1], P, D)
+                carried[i], carrier[pick[i]] = pick[i], i
+                _set_coef(coef, base, delta, i, True)
+                terms[i, 3] = weights[1]
+    team_place = team_err = 0.0
+    n_filled = 0
+    for j in range(M):
+        b = K + j
+        if slot_of[j] >= 0:
+            n_filled += 1
+            continue
+        if carrier[j] < 0:
+            _keep_in_pool(q[:, b : b + 1], 0, D)
+        k = _open_slot(q[0, b], q[1, b], filled, pred, slots)
+        if k < 0:
+            continue
+        ex, ey = q[0, b] - slots[k, 0], q[1, b] - slots[k, 1]
+        c, s = math.cos(slots[k, 2]), math.sin(slots[k, 2])
+        along, across = c * ex + s * ey, -s * ex + c * ey
+        if max(abs(along), abs(across)) > D[TOL_POS]:
+            continue
+        if abs(_wrap_half(q[2, b] - slots[k, 2])) > D[TOL_YAW]:
+            continue
+        # the permanent magnets close the gap along the row; the offset across it stays
+        q[0, b], q[1, b] = q[0, b] - along * c, q[1, b] - along * s
+        q[3, b] = q[4, b] = q[5, b] = 0.0
+        place_pose[j, 0], place_pose[j, 1], place_pose[j, 2] = q[0, b], q[1, b], q[2, b]
+        slot_of[j], filled[k] = k, j
+        place_err[j] = abs(across)
+        n_filled += 1
+        team_place += weights[2]
+        team_err -= weights[3] * abs(across)
+        i = carrier[j]
+        if i >= 0:  # the boat stays docked to the block, now part of the structure
+            carrier[j], carried[i], held[i] = -1, -1, True
+            _set_coef(coef, base, delta, i, False)
+            hold[0, i], hold[1, i], hold[2, i] = q[0, i], q[1, i], q[2, i]
+            q[3, i] = q[4, i] = q[5, i] = 0.0
+            if terms[i, 3] < 0.0:  # let go into its slot: no drop
+                terms[i, 3] = 0.0
+    n_thrust = 4
+    for i in range(K):
+        L = l[i] + D[L0]
+        u, v, r = q[3, i], q[4, i], q[5, i]
+        power = (
+            abs(f[0, i] * (v - r * L)) + abs(f[1, i] * (u - r * L))
+            + abs(f[2, i] * (v + r * L)) + abs(f[3, i] * (u + r * L))
+        )  # fmt: skip
+        energy[i] += dt * power
+        key, _, _, _, dist, _ = _target(q, i, K, M, l, carried, carrier, slot_of, filled, pred,
+                                        slots, P, D)  # fmt: skip
+        progress = weights[0] * (d_last[i] - dist) if key == key_last[i] and key >= 0 else 0.0
+        key_last[i], d_last[i] = key, dist
+        effort = 0.0
+        for a in range(n_thrust):
+            effort += action[i, a] * action[i, a]
+        radius = D[HULL_HALF0] + l[i]
+        reach = D[POOL_HALF] - radius
+        wall = max(abs(q[0, i]), abs(q[1, i])) >= reach - 1e-9  # the contacts clamp to it
+        j = carried[i]
+        if j >= 0:
+            lim = D[POOL_HALF] - math.sqrt(D[HALF_L] ** 2 + D[HALF_W] ** 2)
+            wall = wall or abs(q[0, K + j]) > lim or abs(q[1, K + j]) > lim
+        wall_hit[i] = wall and alive[i]
+        terms[i, 0] = team_place
+        terms[i, 1] = team_err
+        terms[i, 2] = progress if alive[i] else 0.0
+        terms[i, 4] = -weights[4] * effort / n_thrust
+        terms[i, 5] = -weights[5] if touched[i] > 0 and alive[i] else 0.0
+        terms[i, 6] = -weights[6] if wall_hit[i] else 0.0
+        total = 0.0
+        for k in range(terms.shape[1]):
+            total += terms[i, k]
+        reward[i] = total
+    return n_filled
+
+
+@njit(cache=True, error_model="numpy")
+def construction_observe(
+    q, l, action, mag_col, K, carried, carrier, held, slot_of, filled, pred, slots, P, D,
+    obs_low, obs_high, n_boats_obs, n_blocks_obs, obs,
+):  # fmt: skip
+    """Observation ``obs (K, O)``: ``tasks.bridge``'s 18 entries (the target, velocities, the
+    target block, flags), the last action, then the nearest ``n_boats_obs`` other boats and
+    ``n_blocks_obs`` blocks (``_N_BOAT_FEATURES`` / ``_N_BLOCK_FEATURES`` each, zero-padded,
+    entry 0 says present). All clipped to ``obs_low/obs_high``."""
+    M = q.shape[1] - K
+    n_act = action.shape[1]
+    B = q.shape[1]
+    for i in range(K):
+        x, y, psi = q[0, i], q[1, i], q[2, i]
+        _, dx, dy, e, _, j = _target(q, i, K, M, l, carried, carrier, slot_of, filled, pred,
+                                     slots, P, D)  # fmt: skip
+        c, s = math.cos(psi), math.sin(psi)
+        obs[i, :] = 0.0
+        obs[i, 0], obs[i, 1] = c * dx + s * dy, -s * dx + c * dy
+        obs[i, 2], obs[i, 3] = math.sin(e), math.cos(e)
+        obs[i, 4], obs[i, 5], obs[i, 6] = q[3, i], q[4, i], q[5, i]
+        if j >= 0:
+            b = K + j
+            bx, by = q[0, b] - x, q[1, b] - y
+            cb, sb = math.cos(q[2, b]), math.sin(q[2, b])
+            bu, bv = cb * q[3, b] - sb * q[4, b], sb * q[3, b] + cb * q[4, b]
+            obs[i, 7], obs[i, 8] = c * bx + s * by, -s * bx + c * by
+            obs[i, 9], obs[i, 10] = c * bu + s * bv, -s * bu + c * bv
+        obs[i, 13] = 1.0 if carried[i] >= 0 else 0.0
+        obs[i, 14] = 1.0 if held[i] else 0.0
+        n_filled = 0
+        for k in range(M):
+            n_filled += filled[k] >= 0
+        obs[i, 15] = n_filled / D[N_BLOCKS]
+        obs[i, 16] = l[i]
+        obs[i, 17] = 1.0 if action[i, mag_col] > 0.0 else 0.0
+        col = 18
+        for a in range(n_act):
+            obs[i, col + a] = action[i, a]
+        col += n_act
+        # nearest others by repeated selection (K + M <= 40: cheaper than a sort)
+        vx, vy = c * q[3, i] - s * q[4, i], s * q[3, i] + c * q[4, i]
+        for kind in range(2):
+            lo, hi = (0, K) if kind == 0 else (K, B)
+            n_want = n_boats_obs if kind == 0 else n_blocks_obs
+            width = _N_BOAT_FEATURES if kind == 0 else _N_BLOCK_FEATURES
+            last = -1.0
+            last_b = -1
+            for slot in range(n_want):
+                best, bb = 1e300, -1
+                for b in range(lo, hi):
+                    if b == i or (b >= K and carrier[b - K] == i):
+                        continue
+                    d = (q[0, b] - x) ** 2 + (q[1, b] - y) ** 2
+                    if (d > last or (d == last and b > last_b)) and d < best:
+                        best, bb = d, b
+                base_col = col + slot * width
+                if bb < 0:
+                    continue
+                last, last_b = best, bb
+                ox, oy = q[0, bb] - x, q[1, bb] - y
+                obs[i, base_col] = 1.0
+                obs[i, base_col + 1], obs[i, base_col + 2] = c * ox + s * oy, -s * ox + c * oy
+                obs[i, base_col + 3] = math.sin(q[2, bb] - psi)
+                obs[i, base_col + 4] = math.cos(q[2, bb] - psi)
+                if kind == 0:
+                    cb, sb = math.cos(q[2, bb]), math.sin(q[2, bb])
+                    wx = cb * q[3, bb] - sb * q[4, bb] - vx
+                    wy = sb * q[3, bb] + cb * q[4, bb] - vy
+                    obs[i, base_col + 5] = c * wx + s * wy
+                    obs[i, base_col + 6] = -s * wx + c * wy
+                    obs[i, base_col + 7] = l[bb]
+                else:
+                    obs[i, base_col + 5] = 1.0 if carrier[bb - K] >= 0 else 0.0
+                    obs[i, base_col + 6] = 1.0 if slot_of[bb - K] >= 0 else 0.0
+            col += n_want * width
+        for k in range(obs.shape[1]):  # documented: the observation is clipped to its bounds
+            obs[i, k] = min(max(obs[i, k], obs_low[k]), obs_high[k])
