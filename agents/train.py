@@ -263,21 +263,24 @@ def _write_text(path: Path, text: str) -> None:
 
 
 @contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM ends training like Ctrl-C does (checkpoint, then exit)."""
+def _signals_as_interrupt() -> Iterator[None]:
+    """SIGINT and SIGTERM end training as Ctrl-C does (checkpoint, then exit), also where the
+    parent started us with SIGINT ignored (a background job of a non-interactive shell), in
+    which case Python would not raise ``KeyboardInterrupt`` on its own."""
 
     def handler(signum, frame):
         raise KeyboardInterrupt(f"signal {signum}")
 
     try:
-        old = signal.signal(signal.SIGTERM, handler)
+        old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     except ValueError:  # not the main thread
         yield
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, old)
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 def train(
@@ -396,7 +399,7 @@ def train(
     )
     start = time.perf_counter()
     try:
-        with _sigterm_as_interrupt():
+        with _signals_as_interrupt():
             if remaining > 0:
                 model.learn(
                     total_timesteps=remaining,

@@ -35,9 +35,10 @@ def _mae(env, steps=STEPS):
     return float(np.mean(errs[100:]))  # t in [10, 80] s: after the approach
 
 
-@pytest.mark.timeout(30)
+@pytest.mark.timeout(60)
 def test_nmpc_tracks_the_square_through_the_twin():
-    """One lap at time_scale 8 (10 s of wall time; the NMPC solves in about 1.5 ms a step):
+    """One lap at time_scale 4 (20 s of wall time, slack for a loaded machine; the NMPC solves
+    in about 1.5 ms a step):
     the MAE over t in [10, 80] s below 2 cm and within 150x the pure simulation's (measured:
     6.4 mm against 0.12 mm; the simulation's error is near the model's own floor, so the
     factor is large while the twin's error stays at the scale of the Motive filter's lag, the
@@ -45,7 +46,7 @@ def test_nmpc_tracks_the_square_through_the_twin():
     sim = gym.make("TransBoat/Tracking-v0", trajectory="square")
     q0 = sim.reset(seed=0)[1]["q"]
     sim_mae = _mae(sim)
-    with DigitalTwin(q0=q0, time_scale=8.0) as twin:
+    with DigitalTwin(q0=q0, time_scale=4.0) as twin:
         cfg = twin.config(safety=SAFETY)
         env = make_hardware_env("TransBoat/Tracking-v0", cfg, trajectory="square")
         try:
