@@ -18,6 +18,7 @@ Anything else is a ``ValueError`` that lists the valid names. Every policy has S
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import os
 from typing import Any
 
@@ -57,7 +58,10 @@ def _agents_module() -> Any:
 
 
 def available_agents() -> list[str]:
-    """``agents.available()``, or ``[]`` where the agents package or its function is missing."""
+    """``agents.available()``, or ``[]`` where the agents package, its function or
+    stable-baselines3 (needed to load an agent) is missing."""
+    if importlib.util.find_spec("stable_baselines3") is None:
+        return []
     mod = _agents_module()
     fn = getattr(mod, "available", None)
     if fn is None:

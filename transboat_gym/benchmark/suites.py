@@ -231,8 +231,9 @@ def resolve_agents(suite: Suite) -> Suite:
         shipped = registry.shipped_agents(task.kind)
         if not shipped:
             notes.append(
-                f"{task.name}: no shipped agent for the {task.kind} task yet "
-                "(agents.available() lists none); its rows are skipped"
+                f"{task.name}: no shipped agent for the {task.kind} task (agents.available() "
+                'lists none, or stable-baselines3 is missing: pip install "transboat-gym[rl]"); '
+                "its rows are skipped"
             )
         policies: list[str] = []
         for p in task.policies:
