@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from .fleet import FleetPlanner
 from .pid import PID, PIDGains, Saturation, TableReading
 from .planners import BridgePlanner, DockingPlanner
 from .policy import BatchController, Policy, env_slots
@@ -26,6 +27,7 @@ __all__ = [
     "BatchController",
     "BridgePlanner",
     "DockingPlanner",
+    "FleetPlanner",
     "PIDGains",
     "Policy",
     "Saturation",

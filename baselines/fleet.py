@@ -1,0 +1,532 @@
+"""A multi-boat planner baseline over ``construction_v0``: Algorithm 1 for every boat of a fleet,
+with block assignment, zone sequencing and priority-based collision avoidance.
+
+:class:`FleetPlanner` is a policy over the PettingZoo parallel env: a dict of observations in, a
+dict of actions out (``act`` and SB3-style ``predict``). Each control step it
+
+1. **assigns** blocks to boats: at an episode's start the Hungarian assignment
+   (``scipy.optimize.linear_sum_assignment``) of boats to free blocks by the distance to each
+   block's pickup preparation pose; a boat that has placed its block claims the nearest block
+   nobody has (greedy). Claims are numbered (the boat's *turn*): turn ``k`` delivers to the
+   ``k``-th slot of the structure (row by row), and a lower turn means a higher priority;
+2. **sequences** the boats through two zones, one boat at a time in each: the *depot* (from the
+   pickup preparation pose until the boat, carrying, is ``zone_radius_m`` from it) and the
+   *structure head* (from the assembly preparation pose until the boat, backed off, is
+   ``zone_radius_m`` from the slot). A boat waits for a zone at a holding point (the depot's on
+   the ``+y`` side of the pool, the structure's ``1.4 m`` toward the pool centre from its slot's
+   preparation pose); the depot is granted in turn order, the structure head to turn ``k`` once
+   the ``k`` slots before its own are filled;
+3. **avoids collisions by priority**: a boat within ``safety_m`` (gap between the hulls, a
+   carried block counted in) of a boat of higher priority gives way, moving straight away from
+   it, until the gap opens; and
+4. runs the **single-boat procedure** of :class:`~baselines.planners.BridgePlanner` (pickup
+   preparation, approach with the magnet on, back off, turn, assembly preparation, approach,
+   release, back off) for its block and slot, through the planners' own moving setpoint and low
+   level controller (:class:`~baselines.planners.Controller`: the body-frame PID of
+   :mod:`.pid`, or the NMPC): the K boats are the K rows of one planner batch.
+
+Unlike :class:`~baselines.planners.BridgePlanner`, which estimates the boat's pose from its
+observation, the fleet planner reads the **true state** of the boats and blocks (poses in
+``env.core.q``, the carried blocks ``env.core.carried``, the filled slots ``env.core.filled``)
+from the :class:`~transboat_gym.multiagent.core.ConstructionCore` that the env holds: a
+construction observation describes the *nearest* free block, not the one assigned to the boat.
+Velocities, ``l``, carrying and docked come from each agent's observation.
+
+Memory, ``state (K, 3 + W)``: per boat its block (``-1``: none), its turn, the finish order
+(``-1``: not finished), then the planner's row (``STATE_COLUMNS``; ``W`` columns).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .planners import Controller, _Planner, _wrap
+
+__all__ = ["FleetPlanner"]
+
+_BLOCK, _TURN, _DONE = 0, 1, 2
+_N_FLEET = 3
+_MODE, _TIMER, _PSI, _READY, _GOAL, _ATT = 0, 7, 8, 9, 10, 13
+# modes 0-7 as BridgePlanner's; the fleet's own:
+_WAIT_DEPOT, _WAIT_HEAD, _LEAVE, _PARKED = 8, 9, 10, 11
+_DEPOT_MODES = (0, 1, 2, 3)
+_HEAD_MODES = (4, 5, 6, 7)
+_OPTIONS = (
+    "cruise_speed_mps", "approach_speed_mps", "turn_rate_rps", "safety_m", "zone_radius_m",
+)  # fmt: skip
+
+
+class _BoatsView:
+    """The boats of a construction core as a planner sees a single-boat task core (one lane:
+    the planner batch's rows are the fleet's boats)."""
+
+    def __init__(self, core: Any, n_obs: int) -> None:
+        b = core.boats
+        self.params, self.dt, self.form = b.params, b.dt, b.form
+        self.f_pos, self.f_neg, self.n_act, self.L0 = b.f_pos, b.f_neg, b.n_act, b.L0
+        self.n_obs, self.n, self.q = n_obs, 1, core.q
+        self.docking = core.docking
+
+
+class _ViewEnv:
+    def __init__(self, view: _BoatsView) -> None:
+        self.core = view
+
+
+class _FleetDriver(_Planner):
+    """The planners' setpoint and controller over the fleet's rows; ``pose`` and ``plan`` read
+    the fleet (the boat's index is the last column of the observation row it gets)."""
+
+    task_name = "construction"
+
+    def __init__(self, fleet: FleetPlanner, controller: Any, **options: Any) -> None:
+        from transboat_gym.tasks.bridge import BRIDGE_OBS
+
+        core = fleet.core
+        view = _BoatsView(core, len(BRIDGE_OBS) + core.n_act)
+        self.core_type = _BoatsView
+        super().__init__(_ViewEnv(view), controller, **options)
+        self.fleet = fleet
+        ix = {k: j for j, k in enumerate(BRIDGE_OBS)}
+        self.ix = ix
+        self.i_nu = [ix["u"], ix["v"], ix["r"]]
+        self.i_l = ix["l"]
+
+    def pose(self, o: np.ndarray, row: np.ndarray) -> tuple[float, float, float]:
+        q = self.fleet.core.q
+        i = int(o[-1])
+        return float(q[0, i]), float(q[1, i]), float(_wrap(q[2, i]))
+
+    def plan(self, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> tuple[Any, ...]:
+        return self.fleet._plan(int(o[-1]), o, row, p)
+
+
+class FleetPlanner:
+    """Algorithm 1 for a fleet on ``construction_v0`` (see the module's docstring).
+
+    Args:
+        env: a ``construction_v0`` parallel env (``construction_v0.parallel_env(...)``).
+        controller: ``"pid"`` (the default) or ``"nmpc"`` (:class:`~.planners.Controller`).
+        cruise_speed_mps, approach_speed_mps, turn_rate_rps: the setpoint's speeds (0.3 m/s,
+            0.05 m/s, 0.5 rad/s), as :class:`~.planners.BridgePlanner`'s.
+        safety_m: the hull gap below which a lower-priority boat gives way [m] (0.35).
+        zone_radius_m: the distance that frees a zone [m] (1.5).
+
+    ``act(observations)`` keeps the memory in the object (reset on ``env.reset``: call
+    :meth:`reset`, or it is reset when the observations hold every agent at ``t = 0``);
+    ``predict(observation_dict, state, episode_start)`` takes and returns it explicitly.
+    """
+
+    def __init__(self, env: Any, controller: Any = "pid", **options: Any) -> None:
+        from transboat_gym.multiagent.construction_v0 import raw_env
+        from transboat_gym.multiagent.core import ConstructionCore
+
+        base = env
+        for _ in range(8):  # PettingZoo wrappers keep the parallel env in ``.env``
+            if isinstance(base, raw_env):
+                break
+            base = getattr(base, "env", None) or getattr(base, "unwrapped", None)
+        if not isinstance(base, raw_env) or not isinstance(base.core, ConstructionCore):
+            raise ValueError(
+                "FleetPlanner drives a construction_v0 parallel env "
+                f"(construction_v0.parallel_env(...)), got {type(env).__name__}"
+            )
+        if controller is None:
+            controller = Controller.PID
+        try:
+            controller = Controller(controller)
+        except ValueError:
+            raise ValueError(
+                f"unknown controller {controller!r}; valid ones are: "
+                f"{', '.join(c.value for c in Controller)}"
+            ) from None
+        own = {k: options.pop(k) for k in ("safety_m", "zone_radius_m") if k in options}
+        unknown = set(options) - set(_OPTIONS)
+        if unknown:
+            raise ValueError(
+                f"unknown FleetPlanner option(s) {sorted(unknown)}; valid ones: {list(_OPTIONS)}"
+            )
+        self.env = base
+        self.core = base.core
+        self.agents = list(base.possible_agents)
+        self.K, self.M = self.core.K, self.core.M
+        self.safety = float(own.get("safety_m", 0.35))
+        self.zone_r = float(own.get("zone_radius_m", 1.5))
+        if not (0.0 < self.safety <= 1.0) or not (0.5 <= self.zone_r <= 4.0):
+            raise ValueError(
+                f"safety_m must lie in (0, 1] m and zone_radius_m in [0.5, 4] m, got "
+                f"{self.safety}, {self.zone_r}"
+            )
+        self.driver = _FleetDriver(self, controller, **options)
+        self.controller = self.driver.controller
+        c = self.core
+        self.n_obs = int(base.observation_spaces[self.agents[0]].shape[0])
+        self.arm0 = float(c.L0 + c.docking.interface_offset_m)
+        self.prep = float(c.docking.prep_distance_m)
+        self.half_w = float(c.block.width_m / 2)
+        self.block_reach = float(c.docking.interface_offset_m + c.block.width_m + 0.05)
+        self.state_width = _N_FLEET + self.driver.state_width
+        self._state: np.ndarray | None = None
+        self._grants: dict[str, int] = {}
+
+    # ------------------------------------------------------------------ memory
+    def initial_state(self) -> np.ndarray:
+        s = np.zeros((self.K, self.state_width))
+        s[:, _BLOCK], s[:, _TURN], s[:, _DONE] = -1.0, -1.0, -1.0
+        return s
+
+    def reset(self) -> None:
+        """Forget the episode (``act``'s memory)."""
+        self._state = None
+
+    # ------------------------------------------------------------------ geometry
+    def _pick_goal(self, j: int, l: float, back_m: float) -> np.ndarray:
+        """The boat's pose ``back_m`` off block ``j``'s docking face (its true pose)."""
+        q = self.core.q
+        b = self.K + j
+        psi = float(q[2, b])
+        n = np.array([-math.sin(psi), math.cos(psi)])
+        face = q[:2, b] + self.half_w * n
+        return np.r_[face + (l + self.arm0 + back_m) * n, _wrap(psi - math.pi / 2)]
+
+    def _slot_goal(self, s: int, l: float, beyond_m: float) -> np.ndarray:
+        """The boat's pose that puts its block ``beyond_m`` past slot ``s`` along the row (as
+        :meth:`BridgePlanner._slot_goal`)."""
+        slot = self.core.slots[s]
+        psi = float(_wrap(slot[2] - math.pi / 2))
+        d = l + self.arm0 + self.half_w
+        bx = slot[0] + beyond_m * math.cos(slot[2])
+        by = slot[1] + beyond_m * math.sin(slot[2])
+        return np.r_[bx - d * math.cos(psi), by - d * math.sin(psi), psi]
+
+    # waiting and parking spots along the pool's +y and -y walls, clear of the depot (-x wall)
+    # and of the bridge's slots (+x wall) [m, m, rad]
+    _HOLDS = ((-0.2, 2.3), (1.1, 2.3), (-1.5, 2.3))
+    _PARKS = ((-0.9, -2.3), (0.4, -2.3), (1.7, -2.3))
+
+    def _depot_hold(self, rank: int) -> np.ndarray:
+        x, y = self._HOLDS[min(rank, len(self._HOLDS) - 1)]
+        return np.array([x, y, math.pi])
+
+    def _park(self, i: int) -> np.ndarray:
+        """Boat ``i``'s parking spot, by its rank among the boats without work."""
+        fleet, rows = self._fleet, self._rows
+        rank = sum(
+            1 for k in range(self.K)
+            if k != i and int(rows[k, _MODE]) in (_LEAVE, _PARKED)
+            and 0 <= fleet[k, _DONE] < fleet[i, _DONE]
+        )  # fmt: skip
+        x, y = self._PARKS[min(rank, len(self._PARKS) - 1)]
+        return np.array([x, y, 0.0])
+
+    def _reach(self, i: int) -> float:
+        """Boat ``i``'s extent from its centre: the hull disc, or the far edge of its block."""
+        r = float(self.core.radius[i])
+        if self.core.carried[i] >= 0:
+            r = max(r, float(self.core.l[i]) + self.arm0 + 2 * self.half_w)
+        return r
+
+    # ------------------------------------------------------------------ fleet logic
+    def _assign(self, fleet: np.ndarray) -> None:
+        """The Hungarian assignment of boats to free blocks at the episode's start."""
+        from scipy.optimize import linear_sum_assignment
+
+        c = self.core
+        free = [j for j in range(self.M) if c.carrier[j] < 0 and c.slot_of[j] < 0]
+        if not free:
+            return
+        cost = np.zeros((self.K, len(free)))
+        for i in range(self.K):
+            for k, j in enumerate(free):
+                g = self._pick_goal(j, float(c.l[i]), self.prep)
+                cost[i, k] = math.hypot(*(g[:2] - c.q[:2, i]))
+        rows, cols = linear_sum_assignment(cost)
+        order = np.argsort(cost[rows, cols], kind="stable")
+        for turn, m in enumerate(order):
+            fleet[rows[m], _BLOCK] = free[cols[m]]
+            fleet[rows[m], _TURN] = turn
+
+    def _claim(self, i: int, fleet: np.ndarray) -> bool:
+        """Boat ``i`` takes the nearest free block nobody has claimed (greedy); False: none."""
+        c = self.core
+        taken = {int(b) for b in fleet[:, _BLOCK] if b >= 0}
+        best, bj = math.inf, -1
+        for j in range(self.M):
+            if j in taken or c.carrier[j] >= 0 or c.slot_of[j] >= 0:
+                continue
+            g = self._pick_goal(j, float(c.l[i]), self.prep)
+            d = math.hypot(*(g[:2] - c.q[:2, i]))
+            if d < best:
+                best, bj = d, j
+        if bj < 0:
+            return False
+        fleet[i, _BLOCK] = bj
+        fleet[i, _TURN] = fleet[:, _TURN].max() + 1
+        return True
+
+    def _holds_zone(self, k: int, zone: str, rows: np.ndarray, fleet: np.ndarray) -> bool:
+        mode = int(rows[k, _MODE])
+        if zone == "depot":
+            if mode in _DEPOT_MODES:
+                return True
+            if mode == _WAIT_HEAD or mode in _HEAD_MODES:
+                j = int(fleet[k, _BLOCK])
+                start = self.core.depot[j]  # the block's depot place
+                return math.hypot(*(self.core.q[:2, k] - start[:2])) < self.zone_r + 0.9
+            return False
+        if mode in _HEAD_MODES:
+            return True
+        if mode == _LEAVE:
+            return True
+        return False
+
+    def _zone_free(self, i: int, zone: str) -> bool:
+        fleet, rows = self._fleet, self._rows
+        return not any(k != i and self._holds_zone(k, zone, rows, fleet) for k in range(self.K))
+
+    def _slot_for(self, turn: int) -> int:
+        return min(max(turn, 0), self.M - 1)
+
+    def _head_ready(self, i: int) -> bool:
+        s = self._slot_for(int(self._fleet[i, _TURN]))
+        filled_before = all(self.core.filled[t] >= 0 for t in range(s))
+        return filled_before and self._zone_free(i, "head")
+
+    def _depot_next(self, i: int) -> bool:
+        """Boat ``i`` is the lowest turn of the boats waiting for the depot and it is free."""
+        fleet, rows = self._fleet, self._rows
+        mine = fleet[i, _TURN]
+        for k in range(self.K):
+            if k != i and int(rows[k, _MODE]) == _WAIT_DEPOT and 0 <= fleet[k, _TURN] < mine:
+                return False
+        return self._zone_free(i, "depot")
+
+    def _give_way(self, i: int, p: np.ndarray) -> np.ndarray | None:
+        """A goal straight away from the nearest higher-priority boat closer than ``safety_m``
+        (``None``: nobody near)."""
+        c = self.core
+        key = self._priority(i)
+        worst, away = math.inf, None
+        for k in range(self.K):
+            if k == i or not c.alive[k] or self._priority(k) >= key:
+                continue
+            d = c.q[:2, i] - c.q[:2, k]
+            dist = math.hypot(*d)
+            gap = dist - self._reach(i) - self._reach(k)
+            if gap < self.safety and gap < worst:
+                worst, away = gap, d / max(dist, 1e-9)
+        if away is None:
+            return None
+        lim = 3.0 - self._reach(i) - 0.3  # giving way never pushes a boat onto the wall
+        target = np.clip(p[:2] + 0.3 * away, -lim, lim)
+        return np.r_[target, p[2]]
+
+    def _priority(self, k: int) -> tuple[int, int]:
+        mode = int(self._rows[k, _MODE])
+        turn = int(self._fleet[k, _TURN])
+        if self._fleet[k, _BLOCK] < 0 or mode in (_PARKED, _WAIT_DEPOT) or turn < 0:
+            return (10_000, k)
+        return (turn, k)
+
+    def _plan(self, i: int, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> tuple[Any, ...]:
+        """Boat ``i``'s mode step: ``(goal, speed, magnet, l_cmd)`` as ``_Planner.plan``."""
+        self._rows[i] = row  # the driver works on a copy: keep the fleet's view current
+        out = self._mode_step(i, o, row, p)
+        self._rows[i] = row
+        goal, _, magnet, l_cmd = out
+        mode = int(row[_MODE])
+        if goal is not None and mode not in (1, 5, 6):  # not while touching a face
+            way = self._give_way(i, p)
+            if way is not None:
+                return way, self.driver.cruise, magnet, l_cmd
+        return out
+
+    def _mode_step(self, i: int, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> Any:
+        d, c, fleet = self.driver, self.core, self._fleet
+        ix, l = d.ix, float(o[d.ix["l"]])
+        if o[-2] < 0.5:  # not a live agent: nothing to do
+            return None, 0.0, False, l
+        mode, t = int(row[_MODE]), row[_TIMER] * d.dt
+        nu = o[d.i_nu]
+        carrying = o[ix["carrying"]] > 0.5
+        if c.success:
+            return None, 0.0, False, l
+        j = int(fleet[i, _BLOCK])
+        if mode == _PARKED:
+            if j < 0 and not self._claim(i, fleet):
+                return self._park(i), d.cruise, False, l
+            d.enter(row, _WAIT_DEPOT, p)
+            return self._mode_step(i, o, row, p)
+        if j < 0:
+            d.enter(row, _PARKED, p)
+            return self._mode_step(i, o, row, p)
+        if mode == _WAIT_DEPOT:
+            if self._depot_next(i):
+                d.enter(row, 0, p, np.zeros(3))
+                return self._mode_step(i, o, row, p)
+            rank = sum(
+                1 for k in range(self.K)
+                if k != i and int(self._rows[k, _MODE]) == _WAIT_DEPOT
+                and 0 <= fleet[k, _TURN] < fleet[i, _TURN]
+            )  # fmt: skip
+            return self._depot_hold(rank), d.cruise, False, l
+        if mode == 0:
+            if (c.carrier[j] >= 0 and c.carrier[j] != i) or c.slot_of[j] >= 0:  # gone: pick anew
+                fleet[i, _BLOCK] = -1
+                d.enter(row, _PARKED, p)
+                return self._mode_step(i, o, row, p)
+            goal = self._pick_goal(j, l, self.prep)
+            if d.reached(row, p, goal, nu):
+                d.enter(row, 1, p)
+                return self._mode_step(i, o, row, p)
+            return goal, d.cruise, bool(d.reached(row, p, goal, nu, 0.1, 0.2)), l
+        if mode == 1:
+            if carrying:
+                fleet[i, _BLOCK] = j = int(c.carried[i])  # the block the magnet took
+                d.enter(row, 2, p, self._pick_goal(j, l, self.prep))
+                return self._mode_step(i, o, row, p)
+            goal = self._pick_goal(j, l, 0.0)
+            psi = goal[2] + math.pi / 2
+            n = np.array([-math.sin(psi), math.cos(psi)])
+            face = self._pick_goal(j, -self.arm0, 0.0)[:2]  # the face itself
+            tip = p[:2] + (l + self.arm0) * np.array([math.cos(p[2]), math.sin(p[2])])
+            passed = float(np.dot(tip - face, n)) < -0.02
+            if t > 30.0 or passed:
+                row[_ATT] += 1.0
+                d.enter(row, 0, p, np.zeros(3))
+                return self._mode_step(i, o, row, p)
+            return goal, d.approach, True, l
+        if not carrying and mode in (2, 3, _WAIT_HEAD, 4):  # lost the block: fetch it again
+            d.enter(row, _WAIT_DEPOT, p)
+            return self._mode_step(i, o, row, p)
+        s = self._slot_for(int(fleet[i, _TURN]))
+        if mode == 2:
+            goal = row[_GOAL : _GOAL + 3].copy()
+            if d.reached(row, p, goal, nu, 0.06, 0.15):
+                d.enter(row, 3, p, np.r_[p[:2], self._slot_goal(s, l, 0.0)[2]])
+                return self._mode_step(i, o, row, p)
+            return goal, min(2.0 * d.approach, d.cruise), True, l
+        if mode == 3:
+            goal = row[_GOAL : _GOAL + 3]
+            if d.reached(row, p, goal, nu, 0.08, 0.08):
+                d.enter(row, _WAIT_HEAD, p)
+                return self._mode_step(i, o, row, p)
+            return goal, d.cruise, True, l
+        if mode == _WAIT_HEAD:
+            if self._head_ready(i):
+                d.enter(row, 4, p)
+                return self._mode_step(i, o, row, p)
+            hold = self._slot_goal(s, l, self.prep + 0.6)
+            hold[0] -= 1.4 * math.cos(hold[2])
+            hold[1] -= 1.4 * math.sin(hold[2])
+            return hold, d.cruise, True, l
+        if mode == 4:
+            goal = self._slot_goal(s, l, self.prep)
+            if d.reached(row, p, goal, nu):
+                d.enter(row, 5, p)
+                return self._mode_step(i, o, row, p)
+            return goal, d.cruise, True, l
+        if mode == 5:
+            if o[ix["docked"]] > 0.5:
+                d.enter(row, 6, p)
+                return self._mode_step(i, o, row, p)
+            if not carrying:
+                d.enter(row, _WAIT_DEPOT, p)
+                return self._mode_step(i, o, row, p)
+            if t > 40.0:
+                d.enter(row, 4, p)
+                return self._mode_step(i, o, row, p)
+            return self._slot_goal(s, l, 0.0), d.approach, True, l
+        if mode == 6:
+            if o[ix["docked"]] < 0.5 and t >= 1.0:
+                back = np.r_[p[:2] - self.prep * np.array([math.cos(p[2]), math.sin(p[2])]), p[2]]
+                d.enter(row, 7, p, back)
+                return self._mode_step(i, o, row, p)
+            return None, 0.0, False, l
+        if mode == 7:
+            goal = row[_GOAL : _GOAL + 3]
+            if d.reached(row, p, goal, nu, 0.08, 0.15):
+                fleet[i, _DONE] = fleet[:, _DONE].max() + 1
+                d.enter(row, _LEAVE, p)
+                return self._mode_step(i, o, row, p)
+            return goal, min(3.0 * d.approach, d.cruise), False, l
+        # _LEAVE: off to a parking spot until the structure head is free for the next boat
+        slot = c.slots[s]
+        if math.hypot(*(p[:2] - slot[:2])) > self.zone_r + 0.5:
+            fleet[i, _BLOCK] = -1
+            d.enter(row, _PARKED, p)
+            return self._mode_step(i, o, row, p)
+        return self._park(i), d.cruise, False, l
+
+    # ------------------------------------------------------------------ policy
+    def _obs_matrix(self, observations: dict[str, Any]) -> np.ndarray:
+        if not isinstance(observations, dict):
+            raise ValueError(
+                f"observations must be a dict agent -> observation, got "
+                f"{type(observations).__name__}"
+            )
+        unknown = set(observations) - set(self.agents)
+        if unknown:
+            raise ValueError(f"unknown agents {sorted(unknown)}; the env's: {self.agents}")
+        obs = np.zeros((self.K, self.n_obs + 2))
+        for a, o in observations.items():
+            arr = np.asarray(o, dtype=np.float64)
+            if arr.shape != (self.n_obs,) or not np.isfinite(arr).all():
+                raise ValueError(
+                    f"observation of {a} must be {self.n_obs} finite numbers, got shape {arr.shape}"
+                )
+            i = self.agents.index(a)
+            obs[i, : self.n_obs] = arr
+            obs[i, -2] = float(a in self.env.agents)  # an agent that just ended: no action
+        obs[:, -1] = np.arange(self.K)
+        return obs
+
+    def predict(
+        self,
+        observation: dict[str, Any],
+        state: np.ndarray | None = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """SB3's ``predict`` over the fleet: ``({agent: action}, state)`` for the live agents
+        of ``observation`` (a dict agent -> observation); ``state`` as the last call returned
+        (``None``: the start of an episode); ``episode_start`` True resets it."""
+        del deterministic
+        obs = self._obs_matrix(observation)
+        if state is None or bool(np.any(episode_start)):
+            state = self.initial_state()
+        state = np.array(state, dtype=np.float64)
+        if state.shape != (self.K, self.state_width):
+            raise ValueError(
+                f"state must have shape ({self.K}, {self.state_width}), got {state.shape}"
+            )
+        fleet = state[:, :_N_FLEET]
+        if (fleet[:, _TURN] < 0).all():
+            self._assign(fleet)
+        rows = state[:, _N_FLEET:]
+        for i in np.flatnonzero(rows[:, _READY] == 0.0):  # a fresh row waits for the depot
+            p = self.driver.pose(obs[i], rows[i])
+            rows[i, _READY], rows[i, _PSI] = 1.0, p[2]
+            self.driver.enter(rows[i], _WAIT_DEPOT, np.array(p))
+        self._fleet = fleet
+        self._rows = rows.copy()
+        actions, rows = self.driver.act(obs, state[:, _N_FLEET:])
+        state[:, _N_FLEET:] = rows
+        actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
+        live = self.env.agents
+        out = {a: actions[self.agents.index(a)] for a in observation if a in live}
+        return out, state
+
+    def act(self, observations: dict[str, Any]) -> dict[str, np.ndarray]:
+        """``{agent: action}`` for the live agents; the memory is kept here (a new episode:
+        :meth:`reset`, or observations of every agent with the core at ``t = 0``)."""
+        if self._state is not None and len(observations) == self.K and not self.core.t.any():
+            self._state = None
+        actions, self._state = self.predict(observations, self._state)
+        return actions
+
+    def __repr__(self) -> str:
+        return f"FleetPlanner(K={self.K}, M={self.M}, controller={self.controller.value!r})"
