@@ -23,14 +23,10 @@ from ..tasks.bridge import (
     HALF_W,
     HULL_HALF0,
     L0,
-    M11,
     N_BLOCKS,
-    NRR,
     POOL_HALF,
     TOL_POS,
     TOL_YAW,
-    XUU,
-    YVV,
     _capture,
     _carry_pose,
     _horner,
@@ -38,8 +34,10 @@ from ..tasks.bridge import (
     _pickup,
     _set_coef,
     _wrap_half,
+    carried_block_drag,
+    magnet_wrench,
 )  # fmt: skip
-from ..tasks.docking import ARM0, capture_ok, magnet_pull
+from ..tasks.docking import capture_ok
 
 __all__ = [
     "N_TERMS",
@@ -136,11 +134,9 @@ def construction_forces(
         closing0[i] = 0.0
         pick[i] = -1
         if carried[i] >= 0:
-            d = l[i] + P[ARM0] + D[HALF_W]
-            uk, vk, rk = q[4, i] + q[5, i] * d, -q[3, i], q[5, i]
-            fxk, fyk = -D[XUU] * abs(uk) * uk, -D[YVV] * abs(vk) * vk
-            tau[0, i], tau[1, i] = -fyk, fxk
-            tau[2, i] = -D[NRR] * abs(rk) * rk + d * fxk
+            tau[0, i], tau[1, i], tau[2, i] = carried_block_drag(
+                q[3, i], q[4, i], q[5, i], l[i], P, D
+            )
             forced += 1
             continue
         if not alive[i] or held[i]:
@@ -157,28 +153,18 @@ def construction_forces(
         closing0[i] = g[3]
         if not action[i, mag_col] > 0.0 or math.cos(e) <= 0.0:
             continue
-        fn, ft = magnet_pull(gap, lat, P)
-        if fn == 0.0 and ft == 0.0:
+        w = magnet_wrench(
+            psi, gap, lat, a, hy, fx, fy, _horner(base, i, 0, l[i]), q[0, b], q[1, b], q[2, b],
+            P, D, dt,
+        )  # fmt: skip
+        if w[0] == 0.0:
             continue
-        mb = _horner(base, i, 0, l[i])
-        cap = 2.0 * mb * D[M11] / (mb + D[M11]) * math.sqrt(max(gap, 0.0) ** 2 + lat * lat)
-        cap /= dt * dt
-        f = math.sqrt(fn * fn + ft * ft)
-        if f > cap:
-            fn, ft = fn * cap / f, ft * cap / f
-        pb = q[2, b]
-        nx, ny = -math.sin(pb), math.cos(pb)
-        Fx, Fy = fn * nx - ft * ny, fn * ny + ft * nx  # on the interface, pool frame
-        c, s = math.cos(psi), math.sin(psi)
-        X, Y = c * Fx + s * Fy, -s * Fx + c * Fy
-        tau[0, i] += X
-        tau[1, i] += Y
-        tau[2, i] += a * Y - hy * X
-        cx, cy = fx - lat * ny - q[0, b], fy + lat * nx - q[1, b]
-        cb, sb = math.cos(pb), math.sin(pb)
-        tau[0, b] -= cb * Fx + sb * Fy
-        tau[1, b] -= -sb * Fx + cb * Fy
-        tau[2, b] -= cx * Fy - cy * Fx
+        tau[0, i] += w[1]
+        tau[1, i] += w[2]
+        tau[2, i] += w[3]
+        tau[0, b] += w[4]
+        tau[1, b] += w[5]
+        tau[2, b] += w[6]
         forced += 2
     return forced
 

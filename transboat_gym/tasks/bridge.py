@@ -71,7 +71,9 @@ __all__ = [
     "bridge_observe",
     "bridge_reset",
     "bridge_transition",
+    "carried_block_drag",
     "carry_delta",
+    "magnet_wrench",
     "pack",
 ]
 
@@ -465,6 +467,43 @@ def _overlaps(cx, cy, radius, bx, by, bpsi, D):
 
 # ---------------------------------------------------------------------------- kernels
 @njit(cache=True, error_model="numpy")
+def carried_block_drag(u, v, r, l, P, D):
+    """A carried block's quadratic drag, taken at its centre ``l + ARM0 + HALF_W`` ahead of the
+    boat's (it rides across the bow), as body-frame forces on the boat ``(X, Y, N)`` [N, N, N m]
+    from the boat's ``u, v, r``. Shared by the single and the fleet bridge."""
+    d = l + P[ARM0] + D[HALF_W]
+    uk, vk, rk = v + r * d, -u, r
+    fxk, fyk = -D[XUU] * abs(uk) * uk, -D[YVV] * abs(vk) * vk
+    return -fyk, fxk, -D[NRR] * abs(rk) * rk + d * fxk
+
+
+@njit(cache=True, error_model="numpy")
+def magnet_wrench(psi, gap, lat, a, hy, fx, fy, mb, xb, yb, pb, P, D, dt):
+    """The magnet's pull between a boat's interface and a block's face over one step, capped at
+    ``2 mu d / dt^2`` (``mu`` the reduced mass from the boat's ``m1`` ``mb`` and the block's,
+    ``d`` the distance). ``gap, lat, a, hy, fx, fy``: ``_pickup``'s geometry; ``xb, yb, pb``:
+    the block's pose. Returns ``(pulled, X, Y, N, Xb, Yb, Nb)``: 1.0 when there is a pull, the
+    body-frame wrench on the boat and the opposite one on the block (at the face's contact
+    point). Shared by the single and the fleet bridge."""
+    fn, ft = magnet_pull(gap, lat, P)
+    if fn == 0.0 and ft == 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    cap = 2.0 * mb * D[M11] / (mb + D[M11]) * math.sqrt(max(gap, 0.0) ** 2 + lat * lat)
+    cap /= dt * dt
+    f = math.sqrt(fn * fn + ft * ft)
+    if f > cap:
+        fn, ft = fn * cap / f, ft * cap / f
+    nx, ny = -math.sin(pb), math.cos(pb)
+    Fx, Fy = fn * nx - ft * ny, fn * ny + ft * nx  # on the interface, pool frame
+    c, s = math.cos(psi), math.sin(psi)
+    X, Y = c * Fx + s * Fy, -s * Fx + c * Fy
+    cx, cy = fx - lat * ny - xb, fy + lat * nx - yb  # where it acts on the face
+    cb, sb = math.cos(pb), math.sin(pb)
+    Xb, Yb = -(cb * Fx + sb * Fy), -(-sb * Fx + cb * Fy)
+    return 1.0, X, Y, a * Y - hy * X, Xb, Yb, -(cx * Fy - cy * Fx)
+
+
+@njit(cache=True, error_model="numpy")
 def bridge_forces(
     q, l, attitude, action, mag_col, qb, active, carrying, held, base, P, D, dt, tau, tau_b,
     closing0,
@@ -486,11 +525,9 @@ def bridge_forces(
         tau_b[0, i] = tau_b[1, i] = tau_b[2, i] = 0.0
         closing0[i] = 0.0
         if carrying[i]:
-            d = l[i] + P[ARM0] + D[HALF_W]
-            uk, vk, rk = q[4, i] + q[5, i] * d, -q[3, i], q[5, i]
-            fxk, fyk = -D[XUU] * abs(uk) * uk, -D[YVV] * abs(vk) * vk
-            tau[0, i], tau[1, i] = -fyk, fxk
-            tau[2, i] = -D[NRR] * abs(rk) * rk + d * fxk
+            tau[0, i], tau[1, i], tau[2, i] = carried_block_drag(
+                q[3, i], q[4, i], q[5, i], l[i], P, D
+            )
             forced += 1
             continue
         if not active[i]:
@@ -504,25 +541,14 @@ def bridge_forces(
         closing0[i] = g[3]
         if held[i] or not action[i, mag_col] > 0.0 or math.cos(e) <= 0.0:
             continue
-        fn, ft = magnet_pull(gap, lat, P)
-        if fn == 0.0 and ft == 0.0:
+        w = magnet_wrench(
+            psi, gap, lat, a, hy, fx, fy, _horner(base, i, 0, l[i]), qb[0, i], qb[1, i],
+            qb[2, i], P, D, dt,
+        )  # fmt: skip
+        if w[0] == 0.0:
             continue
-        mb = _horner(base, i, 0, l[i])
-        cap = 2.0 * mb * D[M11] / (mb + D[M11]) * math.sqrt(max(gap, 0.0) ** 2 + lat * lat)
-        cap /= dt * dt
-        f = math.sqrt(fn * fn + ft * ft)
-        if f > cap:
-            fn, ft = fn * cap / f, ft * cap / f
-        pb = qb[2, i]
-        nx, ny = -math.sin(pb), math.cos(pb)
-        Fx, Fy = fn * nx - ft * ny, fn * ny + ft * nx  # on the interface, pool frame
-        c, s = math.cos(psi), math.sin(psi)
-        X, Y = c * Fx + s * Fy, -s * Fx + c * Fy
-        tau[0, i], tau[1, i], tau[2, i] = X, Y, a * Y - hy * X
-        cx, cy = fx - lat * ny - qb[0, i], fy + lat * nx - qb[1, i]  # where it acts on the face
-        cb, sb = math.cos(pb), math.sin(pb)
-        tau_b[0, i], tau_b[1, i] = -(cb * Fx + sb * Fy), -(-sb * Fx + cb * Fy)
-        tau_b[2, i] = -(cx * Fy - cy * Fx)
+        tau[0, i], tau[1, i], tau[2, i] = w[1], w[2], w[3]
+        tau_b[0, i], tau_b[1, i], tau_b[2, i] = w[4], w[5], w[6]
         forced += 1
     return forced
 
