@@ -82,13 +82,7 @@ def run(args: argparse.Namespace) -> int:
     specs = suites.expand(suite)
     episode.check_envs(specs)
     if args.engine == "ray":
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            raise ValueError(
-                '--engine ray needs Ray: pip install "transboat-gym[distributed]" '
-                "(or use the default --engine process)"
-            ) from None
+        runner.require_ray()  # before any episode runs
     config = suites.config_hash(suite)
     st = store.open_store(args.out, suite.name, config, args.resume)
     todo = [s for s in specs if s.id not in st.done()]

@@ -107,7 +107,8 @@ def _run_pool(specs: Sequence[EpisodeSpec], on_result, workers: int) -> None:
             raise
 
 
-def _run_ray(specs: Sequence[EpisodeSpec], on_result, address: str | None) -> None:
+def require_ray():
+    """The ``ray`` module, or a ``ValueError`` naming the extra that provides it."""
     try:
         import ray
     except ImportError:
@@ -115,6 +116,11 @@ def _run_ray(specs: Sequence[EpisodeSpec], on_result, address: str | None) -> No
             '--engine ray needs Ray: pip install "transboat-gym[distributed]" '
             "(or use the default --engine process)"
         ) from None
+    return ray
+
+
+def _run_ray(specs: Sequence[EpisodeSpec], on_result, address: str | None) -> None:
+    ray = require_ray()
     if not ray.is_initialized():
         ray.init(address=address, runtime_env={"env_vars": dict.fromkeys(THREAD_VARS, "1")})
     remote = ray.remote(num_cpus=1)(run_episode)

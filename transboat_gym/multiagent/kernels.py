@@ -36,6 +36,7 @@ from ..tasks.bridge import (
     _wrap_half,
     carried_block_drag,
     magnet_wrench,
+    thruster_power,
 )  # fmt: skip
 from ..tasks.docking import capture_ok
 
@@ -269,13 +270,7 @@ def construction_transition(
                 terms[i, 3] = 0.0
     n_thrust = 4
     for i in range(K):
-        L = l[i] + D[L0]
-        u, v, r = q[3, i], q[4, i], q[5, i]
-        power = (
-            abs(f[0, i] * (v - r * L)) + abs(f[1, i] * (u - r * L))
-            + abs(f[2, i] * (v + r * L)) + abs(f[3, i] * (u + r * L))
-        )  # fmt: skip
-        energy[i] += dt * power
+        energy[i] += dt * thruster_power(f, i, q[3, i], q[4, i], q[5, i], l[i] + D[L0])
         key, _, _, _, dist, _ = _target(q, i, K, M, l, carried, carrier, slot_of, filled, pred,
                                         slots, P, D)  # fmt: skip
         progress = weights[0] * (d_last[i] - dist) if key == key_last[i] and key >= 0 else 0.0

@@ -75,6 +75,7 @@ __all__ = [
     "carry_delta",
     "magnet_wrench",
     "pack",
+    "thruster_power",
 ]
 
 BRIDGE_OBS: tuple[str, ...] = (
@@ -467,6 +468,17 @@ def _overlaps(cx, cy, radius, bx, by, bpsi, D):
 
 # ---------------------------------------------------------------------------- kernels
 @njit(cache=True, error_model="numpy")
+def thruster_power(f, i, u, v, r, L):
+    """Mechanical power of boat ``i``'s thrusters [W], ``sum |f_k u_k|`` with ``u_k`` the speed
+    of thruster ``k``'s mounting point along its force (1, 3: body y at -+L; 2, 4: body x at
+    +-L), ``f (4, N)`` [N], ``L = l + 0.4435`` [m]. Shared by the single and the fleet bridge."""
+    return (
+        abs(f[0, i] * (v - r * L)) + abs(f[1, i] * (u - r * L))
+        + abs(f[2, i] * (v + r * L)) + abs(f[3, i] * (u + r * L))
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
 def carried_block_drag(u, v, r, l, P, D):
     """A carried block's quadratic drag, taken at its centre ``l + ARM0 + HALF_W`` ahead of the
     boat's (it rides across the bow), as body-frame forces on the boat ``(X, Y, N)`` [N, N, N m]
@@ -650,15 +662,8 @@ def bridge_transition(
                     qb[3, i] = qb[4, i] = qb[5, i] = 0.0
                 else:
                     active[i] = False
-        # mechanical power of the thrusters, sum |f_i u_i|, u_i the speed of thruster i's
-        # mounting point along its force (1, 3: body y at -+L; 2, 4: body x at +-L)
-        L = l[i] + D[L0]
         u, v, r = q[3, i], q[4, i], q[5, i]
-        power = (
-            abs(f[0, i] * (v - r * L)) + abs(f[1, i] * (u - r * L))
-            + abs(f[2, i] * (v + r * L)) + abs(f[3, i] * (u + r * L))
-        )  # fmt: skip
-        energy[i] += dt * power
+        energy[i] += dt * thruster_power(f, i, u, v, r, l[i] + D[L0])
         key, _, _, _, dist = _goal(
             q[0, i], q[1, i], q[2, i], u, v, r, attitude[i, 0], attitude[i, 1], l[i], i, qb,
             active, carrying, n_placed[i], slots, P, D,
