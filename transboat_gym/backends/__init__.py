@@ -37,8 +37,9 @@ __all__ = [
 BACKENDS = ("sim", "hardware")
 
 
-def make_hardware_env(env_id: str, config: Any, **env_options: Any) -> BackendEnv:
-    """``env_id`` on the real boat (or its digital twin) described by ``config``.
+def make_hardware_env(env_id: str, config: Any, **env_options: Any) -> Any:
+    """``env_id`` on the real boat (or its digital twin) described by ``config``: the same as
+    ``gym.make(env_id, backend="hardware", config=config, **env_options)``, which it calls.
 
     Args:
         env_id: a registered TransBoat id.
@@ -50,18 +51,7 @@ def make_hardware_env(env_id: str, config: Any, **env_options: Any) -> BackendEn
     """
     import gymnasium as gym
 
-    from .hardware.backend import HardwareBackend
-    from .hardware.config import load_config
-
-    cfg = load_config(config)
-    options = {**cfg.env, **env_options}
     for bad in ("backend", "config"):
-        if bad in options:
+        if bad in env_options:
             raise ValueError(f"{bad!r} cannot be given inside the env options of a boat config")
-    env = gym.make(env_id, **options)
-    backend = HardwareBackend(cfg, dt=float(env.unwrapped.core.dt))
-    try:
-        return attach_backend(env, backend)
-    except BaseException:
-        backend.close()
-        raise
+    return gym.make(env_id, backend="hardware", config=config, **env_options)
