@@ -97,22 +97,24 @@ def env_share(algo: str, steps: int, n_envs: int, env_over: dict | None = None) 
 
 # ---------------------------------------------------------------------------------- comparison
 def closed_loop_mae(env, policy, seed: int, steps: int = 1000) -> dict[str, float]:
-    """MAE of the position error over t in [10 s, end] (as bench_nmpc), and the effort."""
+    """MAE of the position error over t in [10 s, end] and the effort, with the benchmark's own
+    metric functions (as ``bench_nmpc``, ``transboat-bench``)."""
+    from transboat_gym.benchmark.metrics import control_effort, tracking_errors
+
     dt = env.unwrapped.core.dt
     obs, _ = env.reset(seed=seed)
-    state, err, effort = None, [], 0.0
+    state, err, thrust = None, [], []
     episode_start = np.ones(1, dtype=bool)
     for _ in range(steps):
         action, state = policy.predict(obs, state, episode_start, deterministic=True)
         episode_start = np.zeros(1, dtype=bool)
         obs, _, term, trunc, info = env.step(action)
         err.append(info["position_error_m"])
-        effort += float(np.dot(info["thrust_n"], info["thrust_n"])) * dt
+        thrust.append(info["thrust_n"])
         if term or trunc:
             break
-    err = np.asarray(err)
-    skip = min(round(10.0 / dt), len(err) - 1)
-    return {"mae": float(err[skip:].mean()), "effort": effort, "wall_hit": bool(term)}
+    mae, _ = tracking_errors(np.asarray(err), dt)
+    return {"mae": mae, "effort": control_effort(np.asarray(thrust), dt), "wall_hit": bool(term)}
 
 
 def controllers(agent_paths: list[str]) -> dict[str, tuple]:
