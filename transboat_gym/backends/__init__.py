@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..envs.base import BACKENDS  # the envs' ``backend`` option values
 from .base import Backend, Command, Observation, Pacer
 from .env import BackendEnv, attach_backend
 from .replay import EndOfLog, ReplayBackend
@@ -32,9 +33,6 @@ __all__ = [
     "attach_backend",
     "make_hardware_env",
 ]
-
-#: The values of the envs' ``backend`` option.
-BACKENDS = ("sim", "hardware")
 
 
 def make_hardware_env(env_id: str, config: Any, **env_options: Any) -> Any:

@@ -39,7 +39,8 @@ def _split_render_mode(
     return kwargs, render_mode
 
 
-_BACKENDS = ("sim", "hardware")
+#: The values of the single envs' ``backend`` option (``transboat_gym.backends.BACKENDS``).
+BACKENDS = ("sim", "hardware")
 
 
 def _split_backend(kwargs: dict[str, Any]) -> tuple[dict[str, Any], Any]:
@@ -48,8 +49,8 @@ def _split_backend(kwargs: dict[str, Any]) -> tuple[dict[str, Any], Any]:
     hardware config (``None`` for ``sim``)."""
     backend = kwargs.pop("backend", "sim")
     config = kwargs.pop("config", None)
-    if backend not in _BACKENDS:
-        raise ValueError(f"backend must be one of {', '.join(_BACKENDS)}, got {backend!r}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     if backend == "sim":
         if config is not None:
             raise ValueError("config= is the boat file of backend='hardware'; the sim takes none")
