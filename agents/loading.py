@@ -16,7 +16,15 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["PRETRAINED_DIR", "LoadedAgent", "available", "export_agent", "load"]
+__all__ = [
+    "PRETRAINED_DIR",
+    "LoadedAgent",
+    "available",
+    "bundle_dir",
+    "export_agent",
+    "load",
+    "read_meta",
+]
 
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 
@@ -106,7 +114,7 @@ def available() -> list[str]:
     )  # fmt: skip
 
 
-def _bundle_dir(name_or_path: str | os.PathLike[str]) -> Path:
+def bundle_dir(name_or_path: str | os.PathLike[str]) -> Path:
     text = os.fspath(name_or_path)
     shipped = PRETRAINED_DIR / text
     if "/" not in text and (shipped / "agent.json").is_file():
@@ -124,11 +132,9 @@ def _bundle_dir(name_or_path: str | os.PathLike[str]) -> Path:
     )
 
 
-def load(name_or_path: str | os.PathLike[str], device: str = "cpu") -> LoadedAgent:
-    """Load a shipped agent by name, an agent bundle directory or a train.py run directory."""
-    from .algos import algo_class
-
-    path = _bundle_dir(name_or_path)
+def read_meta(name_or_path: str | os.PathLike[str]) -> tuple[Path, dict[str, Any]]:
+    """An agent's bundle directory and its checked ``agent.json``, without loading torch."""
+    path = bundle_dir(name_or_path)
     try:
         meta = json.loads((path / "agent.json").read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
@@ -136,6 +142,14 @@ def load(name_or_path: str | os.PathLike[str], device: str = "cpu") -> LoadedAge
     for key in ("algo", "env_id"):
         if key not in meta:
             raise ValueError(f"{path / 'agent.json'} lacks {key!r}")
+    return path, meta
+
+
+def load(name_or_path: str | os.PathLike[str], device: str = "cpu") -> LoadedAgent:
+    """Load a shipped agent by name, an agent bundle directory or a train.py run directory."""
+    from .algos import algo_class
+
+    path, meta = read_meta(name_or_path)
     cls = algo_class(meta["algo"])
     model_file = path / "model.zip"
     if not model_file.is_file():

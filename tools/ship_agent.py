@@ -17,7 +17,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from agents.loading import PRETRAINED_DIR, _bundle_dir  # noqa: E402
+from agents.loading import PRETRAINED_DIR, read_meta  # noqa: E402
 
 HEADER = """# Shipped agents
 
@@ -35,10 +35,9 @@ normalisation, the evaluation history and the command that reproduces it). Regen
 def write_index() -> Path:
     rows = []
     for d in sorted(PRETRAINED_DIR.iterdir()):
-        meta_file = d / "agent.json"
-        if not meta_file.is_file():
+        if not (d / "agent.json").is_file():
             continue
-        m = json.loads(meta_file.read_text())
+        _, m = read_meta(d)
         opts = ", ".join(f"{k}={v}" for k, v in m.get("env_kwargs", {}).items())
         rows.append(
             f"| `{d.name}` | {m['algo']} | `{m['env_id']}` | {opts} | {m.get('num_timesteps')} | "
@@ -61,7 +60,7 @@ def main() -> int:
     if not args.index:
         if not args.run or not args.name:
             ap.error("give RUN_DIR and NAME (or --index)")
-        src = _bundle_dir(args.run)
+        src, meta = read_meta(args.run)
         size_kb = (src / "model.zip").stat().st_size / 1024
         if size_kb > args.max_kb:
             print(f"model.zip is {size_kb:.0f} KB > {args.max_kb:.0f} KB", file=sys.stderr)
@@ -69,7 +68,6 @@ def main() -> int:
         dst = PRETRAINED_DIR / args.name
         dst.mkdir(parents=True, exist_ok=True)
         shutil.copy2(src / "model.zip", dst / "model.zip")
-        meta = json.loads((src / "agent.json").read_text())
         meta["name"] = args.name
         (dst / "agent.json").write_text(json.dumps(meta, indent=1) + "\n")
         print(f"shipped {src} as {dst} ({size_kb:.0f} KB)")

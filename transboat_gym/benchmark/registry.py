@@ -80,14 +80,11 @@ def agent_form(name: str) -> str | None:
     torch), or ``None`` for anything that is not a shipped agent or names no form."""
     if name not in available_agents():
         return None
-    import json
+    from agents.loading import PRETRAINED_DIR, read_meta
 
-    from agents.loading import PRETRAINED_DIR
-
-    meta_file = PRETRAINED_DIR / name / "agent.json"
-    if not meta_file.is_file():
+    if not (PRETRAINED_DIR / name / "agent.json").is_file():
         return None
-    meta = json.loads(meta_file.read_text())
+    _, meta = read_meta(name)
     form = meta.get("env_kwargs", {}).get("form", "contracted")
     return str(form)
 
