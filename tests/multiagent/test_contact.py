@@ -43,8 +43,22 @@ def test_two_boats_pushed_together_do_not_interpenetrate(form):
         deepest = max(deepest, r[0] + r[1] - d)
         pressed += core.depth_found > MAX_DEPTH_M  # the step itself drove them in deeper
         assert core.depth_left <= MAX_DEPTH_M
+        touching = d <= r[0] + r[1]
+        assert (core.boat_touched[:2] > 0).tolist() == [touching, touching]
     assert deepest <= MAX_DEPTH_M
     assert pressed >= 20  # (the frictionless discs slide off each other in the end)
+
+
+def test_a_boat_touching_a_block_is_a_contact_but_not_a_boat_contact():
+    core = _undamped_core()
+    core.q[:, 0] = [-1.0, 0.0, 0.0, 0.3, 0.0, 0.0]
+    core.q[:, 1] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    touched = 0
+    for _ in range(40):
+        core.step(np.zeros((1, 5)))
+        touched += int(core.touched[0] > 0)
+        assert core.boat_touched.sum() == 0
+    assert touched > 0
 
 
 @pytest.mark.parametrize(("offset", "yaw", "rel_tol"), [(0.0, 0.0, 1e-13), (0.15, 0.5, 1e-5)])

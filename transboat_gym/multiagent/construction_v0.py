@@ -63,7 +63,10 @@ class raw_env(ParallelEnv):
     the whole team's, for any block attached) and the boat's own ``progress``, ``pickup``,
     ``effort``, ``collision`` (``-w`` per step in contact with a body; the contact itself is
     simulated) and ``wall`` (``Bridge-v0``'s weights). ``infos[agent]["reward_terms"]`` holds
-    each; ``team_reward`` and ``own_reward`` their sums.
+    each; ``team_reward`` and ``own_reward`` their sums. Also there: ``blocks_placed``,
+    ``is_success``, ``carrying``, ``docked``, ``in_contact`` (touching any body this step),
+    ``boat_contact`` (touching another boat's hull or the block it carries), ``energy_j``,
+    ``time_s``.
 
     ## Episode End
     Every agent terminates when every slot is filled (``is_success``); an agent whose hull (or
@@ -199,6 +202,7 @@ class raw_env(ParallelEnv):
         c = self.core
         terms, energy, t = c.terms.tolist(), c.energy.tolist(), c.t.tolist()
         carried, held, touched = c.carried.tolist(), c.held.tolist(), c.touched.tolist()
+        boat_touched = c.boat_touched.tolist()
         placed, success = int(c.n_filled), bool(c.success)
         out = {}
         for ag in self.agents:
@@ -214,6 +218,7 @@ class raw_env(ParallelEnv):
                 "carrying": carried[i],
                 "docked": held[i],
                 "in_contact": touched[i] > 0,
+                "boat_contact": boat_touched[i] > 0,
                 "energy_j": energy[i],
                 "time_s": t[i],
             }

@@ -294,15 +294,19 @@ def _walls(q, radius, half, owner, inv, pool_half):
 
 
 @njit(cache=True, error_model="numpy")
-def resolve_contacts(q, radius, half, owner, inv, cp, touched, depth_before):
+def resolve_contacts(q, radius, half, owner, inv, cp, n_boats, touched, boat_touched,
+                     depth_before):  # fmt: skip
     """Resolve the overlaps of ``q (6, B)`` in place (module docstring); ``cp`` is
     :meth:`ContactParams.pack`; the pool wall last (:func:`_walls`). ``touched (B,)`` counts
-    each owner's contacts found before resolution, ``depth_before`` receives the deepest one
-    [m]. Returns the deepest penetration left after the projection [m]."""
+    each owner's contacts found before resolution, ``boat_touched (B,)`` those of them with
+    another boat (an owner below ``n_boats``: its hull or the block it carries),
+    ``depth_before`` receives the deepest one [m]. Returns the deepest penetration left after
+    the projection [m]."""
     e, slop = cp[0], cp[1]
     n_vel, n_pos = int(cp[2]), int(cp[3])
     nb = q.shape[1]
     touched[:] = 0
+    boat_touched[:] = 0
     depth_before[0] = 0.0
     cand = np.empty((nb * (nb - 1) // 2 + 1, 2), dtype=np.int64)
     n_cand = _candidates(q, radius, half, owner, inv, 0.1, cand)
@@ -328,6 +332,9 @@ def resolve_contacts(q, radius, half, owner, inv, cp, touched, depth_before):
         oa, ob = pairs[k, 0], pairs[k, 1]
         touched[oa] += 1
         touched[ob] += 1
+        if oa < n_boats and ob < n_boats:
+            boat_touched[oa] += 1
+            boat_touched[ob] += 1
         depth_before[0] = max(depth_before[0], buf[k, 0])
         nx, ny, px, py = buf[k, 1], buf[k, 2], buf[k, 3], buf[k, 4]
         w[k] = _inv_mass_along(q, inv, oa, px, py, nx, ny)

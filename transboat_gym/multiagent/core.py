@@ -145,6 +145,7 @@ class ConstructionCore:
         self.owner = np.zeros(B, dtype=np.int64)
         self.inv = np.zeros((3, B))
         self.touched = np.zeros(B, dtype=np.int64)
+        self.boat_touched = np.zeros(B, dtype=np.int64)
         self._depth = np.zeros(1)
         self.closing0, self.pick = np.zeros(K), np.zeros(K, dtype=np.int64)
         self.carried = np.full(K, -1, dtype=np.int64)
@@ -257,8 +258,8 @@ class ConstructionCore:
             self.place_pose, self.coef, self._P, self._D, self.owner, self.inv,
         )  # fmt: skip
         self.depth_left = resolve_contacts(
-            self.q, self.radius, self.half, self.owner, self.inv, self._cp, self.touched,
-            self._depth,
+            self.q, self.radius, self.half, self.owner, self.inv, self._cp, self.K, self.touched,
+            self.boat_touched, self._depth,
         )  # fmt: skip
         self.depth_found = float(self._depth[0])
 
