@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
+from transboat_gym.multiagent import contact
 from transboat_gym.multiagent.contact import ContactParams
 from transboat_gym.multiagent.core import ConstructionCore
 from transboat_gym.tasks.bridge import BlockParams
@@ -126,3 +129,56 @@ def test_a_placed_block_does_not_move_when_hit():
         core.step(act)
         assert core.depth_left <= MAX_DEPTH_M
     np.testing.assert_array_equal(core.q[:3, 1], pose)
+
+
+def _contacts_by_pair(cand, n_cand, buf):
+    """``{(a, b): rows (n, 5)}`` of the pairs :func:`contact._collect` found in contact."""
+    per = contact._MAX_PER_PAIR
+    return {
+        (int(cand[k, 0]), int(cand[k, 1])): buf[per * k : per * k + cand[k, 2], :5].copy()
+        for k in range(n_cand)
+        if cand[k, 2] > 0
+    }
+
+
+def test_the_pruned_collection_finds_the_contacts_of_every_pair():
+    """The broad phase, the separating-axis rejection and the re-collection of the moved pairs
+    only (the projection's) find what the narrow phase finds on every pair, from scratch."""
+    rng = np.random.default_rng(7)
+    n_discs, n_rects = 3, 12
+    B = n_discs + n_rects
+    radius = np.zeros(B)
+    half = np.array([0.25, 0.2])
+    owner, inv = np.arange(B), np.ones((3, B))
+    cand, buf, _, body = contact.contact_scratch(B)
+    cs, moved = body[3:5], body[5]
+    found = 0
+    for _ in range(100):
+        q = np.zeros((6, B))
+        q[:2] = rng.uniform(-1.2, 1.2, (2, B))
+        q[2] = rng.uniform(-np.pi, np.pi, B)
+        radius[:n_discs] = rng.uniform(0.3, 0.6, n_discs)
+        n_cand = contact._candidates(q, radius, half, owner, inv, 0.1, cand)
+        moved[:] = 1.0
+        contact._collect(q, radius, half, cand, n_cand, cs, moved, buf)
+        # a few bodies moved by the projection (less than the broad phase's margin)
+        shift = rng.random(B) < 0.3
+        q[:2, shift] += rng.uniform(-0.02, 0.02, (2, int(shift.sum())))
+        q[2, shift] += rng.uniform(-0.05, 0.05, int(shift.sum()))
+        moved[shift] = 1.0
+        contact._collect(q, radius, half, cand, n_cand, cs, moved, buf)
+        got = _contacts_by_pair(cand, n_cand, buf)
+
+        ref_cs = np.array([[math.cos(p) for p in q[2]], [math.sin(p) for p in q[2]]])
+        ref_out = np.zeros((contact._MAX_PER_PAIR, 12))
+        want = {}
+        for a in range(B):
+            for b in range(a + 1, B):
+                n = contact._pair(q, ref_cs, a, b, radius, half, ref_out, 0)
+                if n:
+                    want[(a, b)] = ref_out[:n, :5].copy()
+        assert got.keys() == want.keys()
+        for ab, rows in want.items():
+            np.testing.assert_allclose(got[ab], rows, rtol=0, atol=1e-12)
+        found += len(want)
+    assert found > 300  # the configurations do overlap (rectangle pairs among them)

@@ -172,9 +172,10 @@ class raw_env(ParallelEnv):
         self._cycles += 1
         done = c.success
         trunc = self._cycles >= self.max_cycles
-        live = self.agents
-        rewards = {ag: float(c.reward[self._index[ag]]) for ag in live}
-        terms = {ag: bool(done or c.wall_hit[self._index[ag]]) for ag in live}
+        live, index = self.agents, self._index
+        reward, wall_hit = c.reward.tolist(), c.wall_hit.tolist()
+        rewards = {ag: reward[index[ag]] for ag in live}
+        terms = {ag: bool(done or wall_hit[index[ag]]) for ag in live}
         truncs = dict.fromkeys(live, trunc)
         obs, infos = self._observations(), self._infos()
         for ag in live:
@@ -204,9 +205,10 @@ class raw_env(ParallelEnv):
         carried, held, touched = c.carried.tolist(), c.held.tolist(), c.touched.tolist()
         boat_touched = c.boat_touched.tolist()
         placed, success = int(c.n_filled), bool(c.success)
+        index = self._index
         out = {}
         for ag in self.agents:
-            i = self._index[ag]
+            i = index[ag]
             ti = terms[i]
             team = ti[0] + ti[1]
             out[ag] = {

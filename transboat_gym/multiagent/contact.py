@@ -26,9 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-__all__ = ["ContactParams", "resolve_contacts"]
+__all__ = ["ContactParams", "contact_scratch", "resolve_contacts"]
 
 _MAX_PER_PAIR = 4
+_SEPARATION_TOL_M = 1e-9
 
 
 @dataclass(frozen=True)
@@ -75,6 +76,24 @@ def _rect_point(cx, cy, c, s, hl, hw, px, py):
         return dx if dy > 0.0 else min(dx, dy), c * sx, s * sx
     sy = 1.0 if ey >= 0.0 else -1.0
     return dy if dx > 0.0 else min(dx, dy), -s * sy, c * sy
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _separated(cs, a, b, dx, dy, half):
+    """Whether an axis of rectangle ``a`` or ``b`` (half sizes ``half``, centres ``(dx, dy)``
+    apart) separates the two by more than ``_SEPARATION_TOL_M``. Then no corner of either lies
+    inside the other, so :func:`_pair` would find no contact: a corner inside a rectangle
+    projects inside its extent on every axis. The tolerance keeps the test conservative against
+    the rounding of the corner tests (~1e-15 m at the pool's scale)."""
+    ca, sa, cb, sb = cs[0, a], cs[1, a], cs[0, b], cs[1, b]
+    cd, sd = abs(ca * cb + sa * sb), abs(sa * cb - ca * sb)  # |cos|, |sin| of the yaw difference
+    hl, hw = half[0], half[1]
+    # the two extents, summed, along either one's x and y axes
+    reach_x = hl + cd * hl + sd * hw + _SEPARATION_TOL_M
+    reach_y = hw + sd * hl + cd * hw + _SEPARATION_TOL_M
+    if abs(ca * dx + sa * dy) > reach_x or abs(-sa * dx + ca * dy) > reach_y:
+        return True
+    return abs(cb * dx + sb * dy) > reach_x or abs(-sb * dx + cb * dy) > reach_y
 
 
 @njit(cache=True, error_model="numpy")
@@ -178,14 +197,15 @@ def _apply(q, inv, o, px, py, jx, jy, pos):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _normal_speed(q, cs, oa, ob, arm, k, nx, ny):
-    """Relative speed of ``b`` to ``a`` at contact ``k`` along ``n`` (negative: closing)."""
+def _normal_speed(q, cs, oa, ob, buf, r, nx, ny):
+    """Relative speed of ``b`` to ``a`` at contact row ``r`` of ``buf`` (lever arms in columns
+    8-11) along ``n`` (negative: closing)."""
     c, s = cs[0, oa], cs[1, oa]
-    ua = c * q[3, oa] - s * q[4, oa] - q[5, oa] * arm[k, 1]
-    va = s * q[3, oa] + c * q[4, oa] + q[5, oa] * arm[k, 0]
+    ua = c * q[3, oa] - s * q[4, oa] - q[5, oa] * buf[r, 9]
+    va = s * q[3, oa] + c * q[4, oa] + q[5, oa] * buf[r, 8]
     c, s = cs[0, ob], cs[1, ob]
-    ub = c * q[3, ob] - s * q[4, ob] - q[5, ob] * arm[k, 3]
-    vb = s * q[3, ob] + c * q[4, ob] + q[5, ob] * arm[k, 2]
+    ub = c * q[3, ob] - s * q[4, ob] - q[5, ob] * buf[r, 11]
+    vb = s * q[3, ob] + c * q[4, ob] + q[5, ob] * buf[r, 10]
     return (ub - ua) * nx + (vb - va) * ny
 
 
@@ -200,7 +220,7 @@ def _impulse(q, inv, cs, o, ax, ay, jx, jy):
 
 @njit(cache=True, error_model="numpy")
 def _candidates(q, radius, half, owner, inv, margin, cand):
-    """Pairs ``cand (P, 2)`` whose bounding circles come within ``margin`` of each other, whose
+    """Pairs ``cand[:P, :2]`` whose bounding circles come within ``margin`` of each other, whose
     owners differ and are not both fixed (the broad phase, once per resolution: the projection
     moves bodies by less than the margin). Returns ``P``."""
     nb = q.shape[1]
@@ -224,18 +244,35 @@ def _candidates(q, radius, half, owner, inv, margin, cand):
 
 
 @njit(cache=True, error_model="numpy")
-def _collect(q, radius, half, owner, cand, n_cand, buf, pairs):
-    """Every contact of the candidate pairs, into ``buf`` and their owners into ``pairs``."""
-    cs = np.empty((2, q.shape[1]))
-    for b in range(q.shape[1]):
-        cs[0, b], cs[1, b] = math.cos(q[2, b]), math.sin(q[2, b])
+def _collect(q, radius, half, cand, n_cand, cs, moved, buf):
+    """The contacts of each candidate pair ``k`` with a body marked in ``moved (B,)``: their
+    number into ``cand[k, 2]``, the rows (:func:`_pair`'s) into ``buf[4k : 4k + 4]``. The other
+    pairs keep theirs (the same poses give the same contacts, bit for bit), which spares the
+    projection's re-collections the pairs it did not move (most of a packed depot). The moved
+    bodies' ``cs (2, B)`` are refreshed first, ``moved`` is cleared after. Returns the number of
+    contacts of all pairs."""
+    nb = q.shape[1]
+    for b in range(nb):
+        if moved[b] != 0.0:
+            cs[0, b], cs[1, b] = math.cos(q[2, b]), math.sin(q[2, b])
     m = 0
     for k in range(n_cand):
         a, b = cand[k, 0], cand[k, 1]
-        n = _pair(q, cs, a, b, radius, half, buf, m)
-        for t in range(n):
-            pairs[m + t, 0], pairs[m + t, 1] = owner[a], owner[b]
-        m += n
+        if moved[a] == 0.0 and moved[b] == 0.0:
+            pass
+        elif (
+            not radius[a] > 0.0
+            and not radius[b] > 0.0
+            and _separated(cs, a, b, q[0, b] - q[0, a], q[1, b] - q[1, a], half)
+        ):
+            # most rectangle pairs of a packed depot: its gaps are under the broad phase's
+            # reach (tested here, before the call: ~10x cheaper than inside it)
+            cand[k, 2] = 0
+        else:
+            cand[k, 2] = _pair(q, cs, a, b, radius, half, buf, _MAX_PER_PAIR * k)
+        m += cand[k, 2]
+    for b in range(nb):
+        moved[b] = 0.0
     return m
 
 
@@ -252,16 +289,20 @@ def _attached_frames(q, owner, rel):
 
 
 @njit(cache=True, error_model="numpy")
-def _follow(q, owner, rel):
-    """Attached bodies rigid with their owners again: pose, and velocity in their own frame."""
+def _follow(q, owner, rel, moved):
+    """Attached bodies rigid with their owners again: pose, and velocity in their own frame.
+    Marks in ``moved (B,)`` those whose pose changed (also by rounding, on the first call)."""
     for b in range(q.shape[1]):
         o = owner[b]
         if o < 0 or o == b:
             continue
         c, s = math.cos(q[2, o]), math.sin(q[2, o])
-        q[0, b] = q[0, o] + c * rel[0, b] - s * rel[1, b]
-        q[1, b] = q[1, o] + s * rel[0, b] + c * rel[1, b]
-        q[2, b] = q[2, o] + rel[2, b]
+        x = q[0, o] + c * rel[0, b] - s * rel[1, b]
+        y = q[1, o] + s * rel[0, b] + c * rel[1, b]
+        psi = q[2, o] + rel[2, b]
+        if x != q[0, b] or y != q[1, b] or psi != q[2, b]:
+            moved[b] = 1.0
+        q[0, b], q[1, b], q[2, b] = x, y, psi
         vx, vy = _point_velocity(q, o, q[0, b], q[1, b])
         cb, sb = math.cos(q[2, b]), math.sin(q[2, b])
         q[3, b], q[4, b], q[5, b] = cb * vx + sb * vy, -sb * vx + cb * vy, q[5, o]
@@ -293,91 +334,120 @@ def _walls(q, radius, half, owner, inv, pool_half):
             q[3, b], q[4, b] = c * vx + s * vy, -s * vx + c * vy
 
 
+def contact_scratch(n_bodies: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The work arrays of :func:`resolve_contacts` for ``n_bodies`` bodies, made once by its
+    caller so that a resolution allocates nothing: the candidate pairs ``cand (P, 3)`` int
+    (``a, b``, their number of contacts), ``P = B (B - 1) / 2`` (+1); the contact rows ``buf
+    (4 P, 12)``, 4 per pair (``depth, nx, ny, px, py``, then the velocity phase's ``bias, acc,
+    w`` and the lever arms); the velocity phase's list ``rows (4 P, 3)`` int (row, owners); per
+    body ``body (6, B)`` (the attached pose, cos/sin of the yaw, a moved flag)."""
+    n_pairs = n_bodies * (n_bodies - 1) // 2 + 1
+    return (
+        np.zeros((n_pairs, 3), dtype=np.int64),
+        np.zeros((_MAX_PER_PAIR * n_pairs, 12)),
+        np.zeros((_MAX_PER_PAIR * n_pairs, 3), dtype=np.int64),
+        np.zeros((6, n_bodies)),
+    )
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _mark(inv, o, moved):
+    """A correction moved owner ``o`` unless it is fixed (a zero inverse mass moves nothing)."""
+    if inv[0, o] != 0.0 or inv[1, o] != 0.0 or inv[2, o] != 0.0:
+        moved[o] = 1.0
+
+
 @njit(cache=True, error_model="numpy")
 def resolve_contacts(q, radius, half, owner, inv, cp, n_boats, touched, boat_touched,
-                     depth_before):  # fmt: skip
+                     depth_before, cand, buf, rows, body):  # fmt: skip
     """Resolve the overlaps of ``q (6, B)`` in place (module docstring); ``cp`` is
     :meth:`ContactParams.pack`; the pool wall last (:func:`_walls`). ``touched (B,)`` counts
     each owner's contacts found before resolution, ``boat_touched (B,)`` those of them with
     another boat (an owner below ``n_boats``: its hull or the block it carries),
-    ``depth_before`` receives the deepest one [m]. Returns the deepest penetration left after
-    the projection [m]."""
+    ``depth_before`` receives the deepest one [m]. ``cand, buf, rows, body`` are the work
+    arrays (:func:`contact_scratch`). Returns the deepest penetration left after the
+    projection [m]."""
     e, slop = cp[0], cp[1]
     n_vel, n_pos = int(cp[2]), int(cp[3])
-    nb = q.shape[1]
     touched[:] = 0
     boat_touched[:] = 0
     depth_before[0] = 0.0
-    cand = np.empty((nb * (nb - 1) // 2 + 1, 2), dtype=np.int64)
     n_cand = _candidates(q, radius, half, owner, inv, 0.1, cand)
     if n_cand == 0:
         _walls(q, radius, half, owner, inv, cp[4])
         return 0.0
-    rel = np.zeros((3, nb))
+    rel, cs, moved = body[0:3], body[3:5], body[5]
     _attached_frames(q, owner, rel)
-    cap = _MAX_PER_PAIR * n_cand
-    buf = np.empty((cap, 5))
-    pairs = np.empty((cap, 2), dtype=np.int64)
-    m = _collect(q, radius, half, owner, cand, n_cand, buf, pairs)
-    # the velocity phase moves nothing: each owner's rotation and each contact's effective
-    # inverse mass and lever arms are computed once
-    cs = np.empty((2, nb))
-    for b in range(nb):
-        cs[0, b], cs[1, b] = math.cos(q[2, b]), math.sin(q[2, b])
-    bias = np.empty(m)
-    acc = np.zeros(m)
-    w = np.empty(m)
-    arm = np.empty((m, 4))  # p - c of owner a, then of owner b
-    for k in range(m):
-        oa, ob = pairs[k, 0], pairs[k, 1]
-        touched[oa] += 1
-        touched[ob] += 1
-        if oa < n_boats and ob < n_boats:
-            boat_touched[oa] += 1
-            boat_touched[ob] += 1
-        depth_before[0] = max(depth_before[0], buf[k, 0])
-        nx, ny, px, py = buf[k, 1], buf[k, 2], buf[k, 3], buf[k, 4]
-        w[k] = _inv_mass_along(q, inv, oa, px, py, nx, ny)
-        w[k] += _inv_mass_along(q, inv, ob, px, py, nx, ny)
-        arm[k, 0], arm[k, 1] = px - q[0, oa], py - q[1, oa]
-        arm[k, 2], arm[k, 3] = px - q[0, ob], py - q[1, ob]
-        vn = _normal_speed(q, cs, oa, ob, arm, k, nx, ny)
-        bias[k] = -e * vn if vn < 0.0 else 0.0  # the separating speed asked for
+    moved[:] = 1.0
+    _collect(q, radius, half, cand, n_cand, cs, moved, buf)
+    # the velocity phase moves nothing: each contact's effective inverse mass ``w`` (column 7)
+    # and lever arms (8-11: p - c of owner a, then of owner b) are computed once, with the
+    # rotations ``cs`` of the collection; column 5 is the separating speed asked for, 6 the
+    # accumulated impulse
+    m = 0
+    for k in range(n_cand):
+        oa, ob = owner[cand[k, 0]], owner[cand[k, 1]]
+        for r in range(_MAX_PER_PAIR * k, _MAX_PER_PAIR * k + cand[k, 2]):
+            touched[oa] += 1
+            touched[ob] += 1
+            if oa < n_boats and ob < n_boats:
+                boat_touched[oa] += 1
+                boat_touched[ob] += 1
+            depth_before[0] = max(depth_before[0], buf[r, 0])
+            nx, ny, px, py = buf[r, 1], buf[r, 2], buf[r, 3], buf[r, 4]
+            w = _inv_mass_along(q, inv, oa, px, py, nx, ny)
+            buf[r, 7] = w + _inv_mass_along(q, inv, ob, px, py, nx, ny)
+            buf[r, 8], buf[r, 9] = px - q[0, oa], py - q[1, oa]
+            buf[r, 10], buf[r, 11] = px - q[0, ob], py - q[1, ob]
+            vn = _normal_speed(q, cs, oa, ob, buf, r, nx, ny)
+            buf[r, 5] = -e * vn if vn < 0.0 else 0.0
+            buf[r, 6] = 0.0
+            if not buf[r, 7] <= 0.0:  # the contacts the sweeps act on, listed once
+                rows[m, 0], rows[m, 1], rows[m, 2] = r, oa, ob
+                m += 1
     for _ in range(n_vel):
-        for k in range(m):
-            if w[k] <= 0.0:
-                continue
-            oa, ob = pairs[k, 0], pairs[k, 1]
-            nx, ny = buf[k, 1], buf[k, 2]
-            vn = _normal_speed(q, cs, oa, ob, arm, k, nx, ny)
-            lam = (bias[k] - vn) / w[k]
-            new = max(acc[k] + lam, 0.0)  # contacts push, never pull
-            lam, acc[k] = new - acc[k], new
-            _impulse(q, inv, cs, oa, arm[k, 0], arm[k, 1], -lam * nx, -lam * ny)
-            _impulse(q, inv, cs, ob, arm[k, 2], arm[k, 3], lam * nx, lam * ny)
+        # a sweep that changed no impulse leaves the velocities as they were, so every later
+        # sweep would repeat it: stopping there gives the same result, bit for bit
+        changed = False
+        for t in range(m):
+            r, oa, ob = rows[t, 0], rows[t, 1], rows[t, 2]
+            nx, ny = buf[r, 1], buf[r, 2]
+            vn = _normal_speed(q, cs, oa, ob, buf, r, nx, ny)
+            lam = (buf[r, 5] - vn) / buf[r, 7]
+            new = max(buf[r, 6] + lam, 0.0)  # contacts push, never pull
+            lam, buf[r, 6] = new - buf[r, 6], new
+            changed = changed or lam != 0.0
+            _impulse(q, inv, cs, oa, buf[r, 8], buf[r, 9], -lam * nx, -lam * ny)
+            _impulse(q, inv, cs, ob, buf[r, 10], buf[r, 11], lam * nx, lam * ny)
+        if not changed:
+            break
     worst = 0.0
     for it in range(n_pos + 1):
         if it > 0:
-            m = _collect(q, radius, half, owner, cand, n_cand, buf, pairs)
+            _collect(q, radius, half, cand, n_cand, cs, moved, buf)
         worst = 0.0
-        for k in range(m):
-            worst = max(worst, buf[k, 0])
+        for k in range(n_cand):
+            for r in range(_MAX_PER_PAIR * k, _MAX_PER_PAIR * k + cand[k, 2]):
+                worst = max(worst, buf[r, 0])
         if it == n_pos or worst <= slop:
             break
-        for k in range(m):
-            oa, ob = pairs[k, 0], pairs[k, 1]
-            corr = buf[k, 0] - slop
-            if corr <= 0.0:
-                continue
-            nx, ny, px, py = buf[k, 1], buf[k, 2], buf[k, 3], buf[k, 4]
-            w = _inv_mass_along(q, inv, oa, px, py, nx, ny)
-            w += _inv_mass_along(q, inv, ob, px, py, nx, ny)
-            if w <= 0.0:
-                continue
-            lam = corr / w
-            _apply(q, inv, oa, px, py, -lam * nx, -lam * ny, True)
-            _apply(q, inv, ob, px, py, lam * nx, lam * ny, True)
-        _follow(q, owner, rel)
+        for k in range(n_cand):
+            oa, ob = owner[cand[k, 0]], owner[cand[k, 1]]
+            for r in range(_MAX_PER_PAIR * k, _MAX_PER_PAIR * k + cand[k, 2]):
+                corr = buf[r, 0] - slop
+                if corr <= 0.0:
+                    continue
+                nx, ny, px, py = buf[r, 1], buf[r, 2], buf[r, 3], buf[r, 4]
+                w = _inv_mass_along(q, inv, oa, px, py, nx, ny)
+                w += _inv_mass_along(q, inv, ob, px, py, nx, ny)
+                if w <= 0.0:
+                    continue
+                lam = corr / w
+                _apply(q, inv, oa, px, py, -lam * nx, -lam * ny, True)
+                _apply(q, inv, ob, px, py, lam * nx, lam * ny, True)
+                _mark(inv, oa, moved)
+                _mark(inv, ob, moved)
+        _follow(q, owner, rel, moved)
     _walls(q, radius, half, owner, inv, cp[4])
-    _follow(q, owner, rel)
+    _follow(q, owner, rel, moved)
     return worst

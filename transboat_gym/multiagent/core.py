@@ -27,7 +27,7 @@ from ..tasks import bridge as task
 from ..tasks.docking import DockingParams
 from ..tasks.references import POOL_HALF_SIZE_M
 from . import kernels as mk
-from .contact import ContactParams, resolve_contacts
+from .contact import ContactParams, contact_scratch, resolve_contacts
 from .layout import ConstructionDesign, Layout, parse_layout
 
 __all__ = ["MAX_BOATS", "ConstructionCore"]
@@ -147,6 +147,7 @@ class ConstructionCore:
         self.touched = np.zeros(B, dtype=np.int64)
         self.boat_touched = np.zeros(B, dtype=np.int64)
         self._depth = np.zeros(1)
+        self._contact_work = contact_scratch(B)  # made once: a resolution allocates nothing
         self.closing0, self.pick = np.zeros(K), np.zeros(K, dtype=np.int64)
         self.carried = np.full(K, -1, dtype=np.int64)
         self.carrier = np.full(M, -1, dtype=np.int64)
@@ -259,7 +260,7 @@ class ConstructionCore:
         )  # fmt: skip
         self.depth_left = resolve_contacts(
             self.q, self.radius, self.half, self.owner, self.inv, self._cp, self.K, self.touched,
-            self.boat_touched, self._depth,
+            self.boat_touched, self._depth, *self._contact_work,
         )  # fmt: skip
         self.depth_found = float(self._depth[0])
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from ..tasks.bridge import (
@@ -38,7 +39,7 @@ from ..tasks.bridge import (
     magnet_wrench,
     thruster_power,
 )  # fmt: skip
-from ..tasks.docking import capture_ok
+from ..tasks.docking import ARM0, HEIGHT, capture_ok
 
 __all__ = [
     "N_TERMS",
@@ -60,27 +61,58 @@ _N_BLOCK_FEATURES = 7  # present, dx, dy, sin dpsi, cos dpsi, carried, placed
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _nearest_free(q, i, K, M, l, carrier, slot_of, P, D):
-    """The free block whose face centre is nearest boat ``i``'s interface (-1: none)."""
-    best, bj = 1e300, -1
-    for j in range(M):
+def _free_faces(q, K, carrier, slot_of, D, faces):
+    """The docking-face centres ``faces (2, M)`` (pool frame) of the free blocks: once per kernel
+    call, not once per boat and block. ``tasks.bridge._pickup``'s operations exactly, so that
+    the nearest block is the one it gives, bit for bit (keep the two in step)."""
+    for j in range(faces.shape[1]):
         if carrier[j] >= 0 or slot_of[j] >= 0:
             continue
-        g = _pickup(q[0, i], q[1, i], q[2, i], q[3, i], q[4, i], q[5, i], 0.0, 0.0, l[i], q,
-                    K + j, P, D)  # fmt: skip
-        d = (g[9] - g[7]) ** 2 + (g[10] - g[8]) ** 2
+        b = K + j
+        nx, ny = -math.sin(q[2, b]), math.cos(q[2, b])
+        faces[0, j], faces[1, j] = q[0, b] + D[HALF_W] * nx, q[1, b] + D[HALF_W] * ny
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _nearest_free(q, i, l, carrier, slot_of, faces, P):
+    """The free block whose face centre (``faces``, :func:`_free_faces`) is nearest boat
+    ``i``'s interface (-1: none). The interface with ``_pickup``'s operations at zero roll."""
+    psi = q[2, i]
+    c, s = math.cos(psi), math.sin(psi)
+    a = l[i] + P[ARM0]
+    hy = P[HEIGHT] * math.sin(0.0)
+    ix, iy = q[0, i] + (c * a - s * hy), q[1, i] + (s * a + c * hy)
+    best, bj = 1e300, -1
+    for j in range(faces.shape[1]):
+        if carrier[j] >= 0 or slot_of[j] >= 0:
+            continue
+        d = (faces[0, j] - ix) ** 2 + (faces[1, j] - iy) ** 2
         if d < best:
             best, bj = d, j
     return bj
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _open_slot(x, y, filled, pred, slots):
-    """The fillable slot (free, its predecessor placed) nearest ``(x, y)`` (-1: none)."""
-    best, bk = 1e300, -1
-    for k in range(slots.shape[0]):
+def _fillable(filled, pred, out):
+    """The fillable slots (free, their predecessor placed) into ``out``, in index order;
+    returns their number. A few at a time (rows grow from their anchored end), so the nearest
+    one is searched among these instead of among all slots."""
+    n = 0
+    for k in range(filled.shape[0]):
         if filled[k] >= 0 or (pred[k] >= 0 and filled[pred[k]] < 0):
             continue
+        out[n] = k
+        n += 1
+    return n
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _open_slot(x, y, fillable, n_fillable, slots):
+    """The slot of ``fillable[:n_fillable]`` (:func:`_fillable`) nearest ``(x, y)`` (-1:
+    none; the lowest index on a tie)."""
+    best, bk = 1e300, -1
+    for t in range(n_fillable):
+        k = fillable[t]
         d = (slots[k, 0] - x) ** 2 + (slots[k, 1] - y) ** 2
         if d < best:
             best, bk = d, k
@@ -88,19 +120,21 @@ def _open_slot(x, y, filled, pred, slots):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _target(q, i, K, M, l, carried, carrier, slot_of, filled, pred, slots, P, D):
+def _target(q, i, K, M, l, carried, carrier, slot_of, faces, fillable, n_fillable, slots, P,
+            D):  # fmt: skip
     """Boat ``i``'s target ``(key, dx, dy, yaw error, distance, block)``, ``(dx, dy)`` pool
-    frame: the nearest free block's face (picking) or the nearest fillable slot (carrying);
-    ``key`` names it, so that progress is not paid across a change of target."""
+    frame: the nearest free block's face (picking; ``faces`` from :func:`_free_faces`) or the
+    nearest fillable slot (carrying; ``fillable`` from :func:`_fillable`); ``key`` names it, so
+    that progress is not paid across a change of target."""
     j = carried[i]
     if j >= 0:
-        k = _open_slot(q[0, K + j], q[1, K + j], filled, pred, slots)
+        k = _open_slot(q[0, K + j], q[1, K + j], fillable, n_fillable, slots)
         if k < 0:
             return -1, 0.0, 0.0, 0.0, 0.0, j
         dx, dy = slots[k, 0] - q[0, K + j], slots[k, 1] - q[1, K + j]
         e = _wrap_half(q[2, i] + 0.5 * math.pi - slots[k, 2])
         return 2 * (M * j + k) + 1, dx, dy, e, math.sqrt(dx * dx + dy * dy), j
-    j = _nearest_free(q, i, K, M, l, carrier, slot_of, P, D)
+    j = _nearest_free(q, i, l, carrier, slot_of, faces, P)
     if j < 0:
         return -1, 0.0, 0.0, 0.0, 0.0, -1
     g = _pickup(q[0, i], q[1, i], q[2, i], q[3, i], q[4, i], q[5, i], 0.0, 0.0, l[i], q, K + j,
@@ -113,8 +147,12 @@ def _target(q, i, K, M, l, carried, carrier, slot_of, filled, pred, slots, P, D)
 def init_progress(q, l, K, carried, carrier, slot_of, filled, pred, slots, P, D, key, dist):
     """The progress term's potential at a reset: each boat's target and distance to it."""
     M = q.shape[1] - K
+    faces, fillable = np.empty((2, M)), np.empty(M, dtype=np.int64)
+    _free_faces(q, K, carrier, slot_of, D, faces)
+    n_fillable = _fillable(filled, pred, fillable)
     for i in range(K):
-        g = _target(q, i, K, M, l, carried, carrier, slot_of, filled, pred, slots, P, D)
+        g = _target(q, i, K, M, l, carried, carrier, slot_of, faces, fillable, n_fillable, slots,
+                    P, D)  # fmt: skip
         key[i], dist[i] = g[0], g[4]
 
 
@@ -131,6 +169,8 @@ def construction_forces(
     M = q.shape[1] - K
     tau[:, :] = 0.0
     forced = 0
+    faces = np.empty((2, M))
+    _free_faces(q, K, carrier, slot_of, D, faces)
     for i in range(K):
         closing0[i] = 0.0
         pick[i] = -1
@@ -142,7 +182,7 @@ def construction_forces(
             continue
         if not alive[i] or held[i]:
             continue
-        j = _nearest_free(q, i, K, M, l, carrier, slot_of, P, D)
+        j = _nearest_free(q, i, l, carrier, slot_of, faces, P)
         pick[i] = j
         if j < 0:
             continue
@@ -234,6 +274,8 @@ def construction_transition(
                 terms[i, 3] = weights[1]
     team_place = team_err = 0.0
     n_filled = 0
+    fillable = np.empty(M, dtype=np.int64)
+    n_fillable = _fillable(filled, pred, fillable)
     for j in range(M):
         b = K + j
         if slot_of[j] >= 0:
@@ -241,7 +283,7 @@ def construction_transition(
             continue
         if carrier[j] < 0:
             _keep_in_pool(q[:, b : b + 1], 0, D)
-        k = _open_slot(q[0, b], q[1, b], filled, pred, slots)
+        k = _open_slot(q[0, b], q[1, b], fillable, n_fillable, slots)
         if k < 0:
             continue
         ex, ey = q[0, b] - slots[k, 0], q[1, b] - slots[k, 1]
@@ -256,6 +298,7 @@ def construction_transition(
         q[3, b] = q[4, b] = q[5, b] = 0.0
         place_pose[j, 0], place_pose[j, 1], place_pose[j, 2] = q[0, b], q[1, b], q[2, b]
         slot_of[j], filled[k] = k, j
+        n_fillable = _fillable(filled, pred, fillable)
         place_err[j] = abs(across)
         n_filled += 1
         team_place += weights[2]
@@ -269,10 +312,12 @@ def construction_transition(
             if terms[i, 3] < 0.0:  # let go into its slot: no drop
                 terms[i, 3] = 0.0
     n_thrust = 4
+    faces = np.empty((2, M))
+    _free_faces(q, K, carrier, slot_of, D, faces)
     for i in range(K):
         energy[i] += dt * thruster_power(f, i, q[3, i], q[4, i], q[5, i], l[i] + D[L0])
-        key, _, _, _, dist, _ = _target(q, i, K, M, l, carried, carrier, slot_of, filled, pred,
-                                        slots, P, D)  # fmt: skip
+        key, _, _, _, dist, _ = _target(q, i, K, M, l, carried, carrier, slot_of, faces,
+                                        fillable, n_fillable, slots, P, D)  # fmt: skip
         progress = weights[0] * (d_last[i] - dist) if key == key_last[i] and key >= 0 else 0.0
         key_last[i], d_last[i] = key, dist
         effort = 0.0
@@ -311,10 +356,16 @@ def construction_observe(
     M = q.shape[1] - K
     n_act = action.shape[1]
     B = q.shape[1]
+    faces, fillable = np.empty((2, M)), np.empty(M, dtype=np.int64)
+    _free_faces(q, K, carrier, slot_of, D, faces)
+    n_fillable = _fillable(filled, pred, fillable)
+    dist = np.empty(B)
+    n_list = max(n_boats_obs, n_blocks_obs, 1)
+    near, near_d = np.empty(n_list, dtype=np.int64), np.empty(n_list)
     for i in range(K):
         x, y, psi = q[0, i], q[1, i], q[2, i]
-        _, dx, dy, e, _, j = _target(q, i, K, M, l, carried, carrier, slot_of, filled, pred,
-                                     slots, P, D)  # fmt: skip
+        _, dx, dy, e, _, j = _target(q, i, K, M, l, carried, carrier, slot_of, faces, fillable,
+                                     n_fillable, slots, P, D)  # fmt: skip
         c, s = math.cos(psi), math.sin(psi)
         obs[i, :] = 0.0
         obs[i, 0], obs[i, 1] = c * dx + s * dy, -s * dx + c * dy
@@ -339,26 +390,31 @@ def construction_observe(
         for a in range(n_act):
             obs[i, col + a] = action[i, a]
         col += n_act
-        # nearest others by repeated selection (K + M <= 40: cheaper than a sort)
+        # the nearest others, in order of (distance, lane): one pass per kind, each lane
+        # inserted into the short sorted list ``near`` (K + M <= 40: cheaper than a sort)
         vx, vy = c * q[3, i] - s * q[4, i], s * q[3, i] + c * q[4, i]
+        for b in range(B):
+            dist[b] = (q[0, b] - x) ** 2 + (q[1, b] - y) ** 2
         for kind in range(2):
             lo, hi = (0, K) if kind == 0 else (K, B)
             n_want = n_boats_obs if kind == 0 else n_blocks_obs
             width = _N_BOAT_FEATURES if kind == 0 else _N_BLOCK_FEATURES
-            last = -1.0
-            last_b = -1
-            for slot in range(n_want):
-                best, bb = 1e300, -1
-                for b in range(lo, hi):
-                    if b == i or (b >= K and carrier[b - K] == i):
-                        continue
-                    d = (q[0, b] - x) ** 2 + (q[1, b] - y) ** 2
-                    if (d > last or (d == last and b > last_b)) and d < best:
-                        best, bb = d, b
-                base_col = col + slot * width
-                if bb < 0:
+            n_near = 0
+            for b in range(lo, hi):
+                if n_want == 0 or b == i or (b >= K and carrier[b - K] == i):
                     continue
-                last, last_b = best, bb
+                d = dist[b]
+                if not d < 1e300 or (n_near == n_want and not d < near_d[n_want - 1]):
+                    continue  # (also a NaN: never listed)
+                t = min(n_near, n_want - 1)  # the last place, or the farthest one's
+                while t > 0 and d < near_d[t - 1]:  # after those as near: lower lanes first
+                    near_d[t], near[t] = near_d[t - 1], near[t - 1]
+                    t -= 1
+                near_d[t], near[t] = d, b
+                n_near = min(n_near + 1, n_want)
+            for slot in range(n_near):
+                bb = near[slot]
+                base_col = col + slot * width
                 ox, oy = q[0, bb] - x, q[1, bb] - y
                 obs[i, base_col] = 1.0
                 obs[i, base_col + 1], obs[i, base_col + 2] = c * ox + s * oy, -s * ox + c * oy
