@@ -507,7 +507,11 @@ def build_parser() -> argparse.ArgumentParser:
         prog="transboat-train",
         description="Train an agent on a TransBoat task (SB3, or Ray RLlib with --engine rllib).",
     )
-    p.add_argument("--env", required=True, help="env id, e.g. TransBoat/Tracking-v0")
+    p.add_argument(
+        "--env",
+        required=True,
+        help="env id, e.g. TransBoat/Tracking-v0; construction_v0 (a fleet) with --engine rllib",
+    )
     p.add_argument("--algo", required=True, help=f"one of {', '.join(ALGOS)}")
     p.add_argument("--config", help="hyperparameter YAML (RL Zoo format); default agents/configs")
     p.add_argument("--seed", type=int, default=0)
@@ -537,7 +541,30 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     command = "python train.py " + " ".join(shlex.quote(a) for a in argv)
     try:
-        if args.engine == "rllib":
+        from .rllib import is_fleet_env
+
+        if is_fleet_env(args.env) and args.engine == "rllib":
+            from .rllib import train_rllib_fleet
+
+            result = train_rllib_fleet(
+                args.env,
+                args.algo,
+                seed=args.seed,
+                out=args.out,
+                name=args.name,
+                env_kwargs=parse_overrides(args.env_kwargs, "--env-kwargs"),
+                num_env_runners=args.num_env_runners,
+                iterations=args.iterations,
+                timesteps=args.timesteps,
+                progress=not args.no_progress,
+            )
+        elif is_fleet_env(args.env):
+            raise ValueError(
+                f"{args.env} is a PettingZoo fleet env: train it with --engine rllib --algo ppo "
+                "(one shared policy), or with SB3 through SuperSuit's vector env "
+                "(docs/design/multiagent.md, Training)"
+            )
+        elif args.engine == "rllib":
             from .rllib import train_rllib
 
             result = train_rllib(
