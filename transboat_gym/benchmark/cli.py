@@ -1,6 +1,6 @@
 """``transboat-bench``: run a benchmark suite, print the tables, write the results.
 
-Usage: ``transboat-bench [--suite paper|quick|FILE.yaml] [--policy NAME ...] [--workers K]
+Usage: ``transboat-bench [--suite paper|quick|fleet|FILE.yaml] [--policy NAME ...] [--workers K]
 [--engine process|ray [--address ADDR]] [--out DIR [--resume]] [--no-plots] [--quiet]``;
 ``transboat-bench --list`` names the suites and policies. Also ``python -m
 transboat_gym.benchmark``. Exit status: 0 on success, 1 when an episode raised, 2 on bad input
@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from . import episode, plots, registry, report, runner, schema, store, suites, summary
+from . import fleet as fleet_mod
 
 __all__ = ["main"]
 
@@ -39,7 +40,8 @@ def _parser() -> argparse.ArgumentParser:
         action="append",
         metavar="NAME",
         help="run these policies instead of the suite's (repeatable): nmpc, pid, zero, random, "
-        "module:Class, a saved agent .zip, or a shipped agent's name",
+        "module:Class, a saved agent .zip, or a shipped agent's name; for fleet tasks "
+        "fleet-pid, fleet-nmpc, zero, random",
     )
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
                     help="worker processes (default: min(2, cores))")  # fmt: skip
@@ -59,9 +61,11 @@ def _list() -> None:
         n = len(suites.expand(suites.resolve_agents(suite)))
         print(f"suite {name}: {suite.description} ({n} episodes)")
         for t in suite.tasks:
-            print(f"  {t.name}: {t.env_id} {dict(t.options)} policies {list(t.policies)} "
+            fleet = f" boats {list(t.boats)} layouts {list(t.layouts)}" if t.kind == "fleet" else ""
+            print(f"  {t.name}: {t.env_id} {dict(t.options)}{fleet} policies {list(t.policies)} "
                   f"forms {list(t.forms)} seas {list(t.seas)} seeds {len(t.seeds)}")  # fmt: skip
     print(f"built-in policies: {', '.join(registry.BUILTINS)}; also module:Class, agent.zip")
+    print(f"fleet policies (env fleet): {', '.join(fleet_mod.POLICIES)}; also module:Class")
     print(f"shipped agents: {', '.join(registry.available_agents()) or 'none yet'}")
 
 
@@ -119,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     report.print_tables(result)
     if args.out:
         out = Path(args.out)
-        written = [] if args.no_plots else plots.write_plots(out, records)
+        written = [] if args.no_plots else plots.write_plots(out, records, result)
         store.atomic_write_text(out / "summary.json", json.dumps(result, indent=1) + "\n")
         timing = {"episodes": len(specs), "ran": len(todo), "workers": args.workers,
                   "engine": args.engine, "wall_s": time.perf_counter() - t0}  # fmt: skip

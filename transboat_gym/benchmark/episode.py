@@ -4,7 +4,8 @@
 only (the env is reset with the spec's seed, the policy is built fresh), so an episode's record
 is the same in whatever process, and after whatever other episodes, it runs. Roll and pitch come
 from the env's ``info`` (``roll_rad``, ``pitch_rad``), and count only where the plant simulates
-them.
+them. A ``fleet`` episode (several boats, ``construction_v0``) runs
+:func:`.fleet.run_fleet_episode`.
 """
 
 from __future__ import annotations
@@ -46,6 +47,11 @@ def _nan_to_none(x: float) -> float | None:
 
 
 def make_env(spec: EpisodeSpec) -> Any:
+    """The spec's env: a gymnasium env, or for a fleet the ``construction_v0`` parallel env."""
+    if spec.kind == "fleet":
+        from .fleet import make_env as make_fleet_env
+
+        return make_fleet_env(spec)
     import gymnasium as gym
 
     import transboat_gym  # noqa: F401 - registers the ids
@@ -62,14 +68,18 @@ def check_envs(specs: list[EpisodeSpec]) -> None:
     """Build each distinct env of ``specs`` once, so a bad option fails before anything runs."""
     seen = set()
     for spec in specs:
-        key = repr((spec.env_id, spec.form, spec.sea, spec.options, spec.max_episode_steps))
+        key = repr((spec.env_id, spec.form, spec.sea, spec.options, spec.max_episode_steps,
+                    spec.boats, spec.layout))  # fmt: skip
         if key in seen:
             continue
         seen.add(key)
+        what = spec.env_id
+        if spec.kind == "fleet":
+            what += f", {spec.boats} boats, {spec.layout}"
         try:
             make_env(spec).close()
-        except ValueError as exc:
-            raise ValueError(f"task {spec.task!r} ({spec.env_id}): {exc}") from None
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"task {spec.task!r} ({what}): {exc}") from None
 
 
 class EpisodeError(RuntimeError):
@@ -83,6 +93,10 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
     names the episode.
     """
     try:
+        if spec.kind == "fleet":
+            from .fleet import run_fleet_episode
+
+            return run_fleet_episode(spec)
         return _run(spec)
     except Exception as exc:
         raise EpisodeError(f"episode {spec.id} failed: {type(exc).__name__}: {exc}") from exc

@@ -23,14 +23,24 @@ METRICS: dict[str, tuple[str, str]] = {
     "mae_m": ("m", "mean tracking error over t in [10 s, end] (after the initial transient)"),
     "max_err_m": ("m", "largest tracking error over t in [10 s, end]"),
     "effort": ("N^2 s", "control effort sum(f^T f) dt of the applied thruster forces"),
-    "success_rate": ("-", "docked (docking) or bridge complete (bridge): 1 or 0 per episode"),
+    "success_rate": (
+        "-",
+        "docked (docking), bridge complete (bridge) or structure complete (fleet): 1 or 0 per "
+        "episode",
+    ),
     "time_s": ("s", "time to dock / to complete the bridge, successful episodes only"),
     "roll_amp_deg": ("deg", "roll oscillation amplitude sqrt(2) std(roll) over the episode"),
     "pitch_amp_deg": ("deg", "pitch oscillation amplitude sqrt(2) std(pitch) over the episode"),
-    "blocks_placed": ("-", "blocks attached to the bridge at the end"),
+    "blocks_placed": ("-", "blocks attached to the bridge (fleet: the structure) at the end"),
     "placement_err_m": ("m", "the env's placement error of the bridge at the end"),
     "retries": ("-", "docking retries (contacts outside the capture envelope)"),
-    "energy_j": ("J", "the bridge env's propulsion energy"),
+    "energy_j": ("J", "the bridge env's propulsion energy (fleet: summed over the boats)"),
+    "build_time_s": ("s", "fleet: time to complete the structure, successful episodes only"),
+    "collisions": (
+        "-",
+        "fleet: boat-boat contact onsets (a boat going from no contact with another boat's hull "
+        "or carried block to contact), summed over the boats",
+    ),
 }
 
 #: the initial transient left out of the tracking errors (the paper's plots start settled)

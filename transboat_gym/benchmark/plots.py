@@ -6,7 +6,10 @@
 * ``docking_box.png``: success rate and box plots of the time to dock per form and sea state;
 * ``docking_attitude.png``: roll and pitch traces of up to three docked episodes per form, calm
   and turbulent, as the paper's docking-angle figure;
-* ``bridge_timeline.png``: blocks placed and the expansion over time per policy (first seed).
+* ``bridge_timeline.png``: blocks placed and the expansion over time per policy (first seed);
+* ``fleet_scaling.png``: the fleet task's scaling curve from the summary's fleet rows: build
+  time (mean of the completed builds, 95 % CI bars, the ideal ``t_1 / K`` dotted), fleet energy
+  and success rate against the number of boats, one line per layout (and task, policy, form).
 
 Each is written atomically (:func:`.store.atomic_write_bytes`).
 """
@@ -134,8 +137,57 @@ def _bridge(recs: list[dict[str, Any]], path: Path) -> None:
     _save(fig, path)
 
 
-def write_plots(out: Path, records: list[dict[str, Any]]) -> list[str]:
-    """Write every plot the records allow into ``out``; the file names written."""
+def _fleet_scaling(rows: list[dict[str, Any]], path: Path) -> None:
+    lines: dict[tuple, list[dict[str, Any]]] = {}
+    for r in rows:
+        lines.setdefault((r["task"], r["policy"], r["form"], r["layout"]), []).append(r)
+    fig = _figure(13.0, 4.2)
+    ax_t, ax_e, ax_s = fig.subplots(1, 3)
+    tasks = {k[0] for k in lines}
+    for n, (key, group) in enumerate(lines.items()):
+        task, policy, form, layout = key
+        group = sorted(group, key=lambda r: r["boats"])
+        label = layout if len(lines) <= 2 else f"{layout} ({task}, {policy}, {form})"
+        if len(tasks) == 1 and len(lines) > 2:
+            label = f"{layout} ({policy}, {form})"
+        color = f"C{n % 10}"
+        for ax, name, scale in ((ax_t, "build_time_s", 1.0), (ax_e, "energy_j", 1.0),
+                                (ax_s, "success_rate", 100.0)):  # fmt: skip
+            pts = [(r["boats"], r["metrics"][name]) for r in group
+                   if name in r["metrics"] and r["metrics"][name]["mean"] is not None]  # fmt: skip
+            if not pts:
+                continue
+            k = np.array([p[0] for p in pts], dtype=float)
+            mean = scale * np.array([p[1]["mean"] for p in pts], dtype=float)
+            lo = scale * np.array([p[1]["ci95"][0] for p in pts], dtype=float)
+            hi = scale * np.array([p[1]["ci95"][1] for p in pts], dtype=float)
+            err = np.vstack([mean - lo, hi - mean]).clip(min=0.0)
+            ax.errorbar(k, mean, yerr=err, color=color, marker="o", capsize=3, label=label)
+            if name == "build_time_s" and k[0] == 1:
+                ideal = np.array(sorted({r["boats"] for r in group}), dtype=float)
+                ax.plot(ideal, mean[0] / ideal, ":", color=color, lw=1)
+        for r in group:  # fleet sizes that completed no build have no build-time point
+            if (r["metrics"].get("build_time_s") or {}).get("mean") is None:
+                where = ax_t.get_xaxis_transform()  # x in boats, y in axes fractions
+                ax_t.text(r["boats"], 0.03 + 0.06 * n, f"{label}: none built", color=color,
+                          fontsize=7, ha="center", transform=where)  # fmt: skip
+    boats = sorted({r["boats"] for r in rows})
+    ax_t.set(xlabel="boats", ylabel="build time [s] (completed builds)",
+             title="build time (dotted: 1 boat / K)", xticks=boats)  # fmt: skip
+    ax_e.set(xlabel="boats", ylabel="fleet energy [J]", title="thruster energy", xticks=boats)
+    ax_s.set(xlabel="boats", ylabel="success [%]", title="structure completed", xticks=boats,
+             ylim=(-5, 105))  # fmt: skip
+    for ax in (ax_t, ax_e, ax_s):
+        ax.grid(alpha=0.3)
+    ax_t.legend(fontsize=7)
+    _save(fig, path)
+
+
+def write_plots(
+    out: Path, records: list[dict[str, Any]], summary: dict[str, Any] | None = None
+) -> list[str]:
+    """Write every plot the records (and the summary's fleet rows) allow into ``out``; the file
+    names written."""
     try:
         import matplotlib  # noqa: F401
     except ImportError:
@@ -160,4 +212,8 @@ def write_plots(out: Path, records: list[dict[str, Any]]) -> list[str]:
     if bridge:
         _bridge(bridge, out / "bridge_timeline.png")
         written.append("bridge_timeline.png")
+    fleet_rows = [r for r in (summary or {}).get("rows", []) if "boats" in r]
+    if fleet_rows:
+        _fleet_scaling(fleet_rows, out / "fleet_scaling.png")
+        written.append("fleet_scaling.png")
     return written

@@ -11,6 +11,9 @@ Resolution order for a name:
 4. any other name: a shipped agent, ``agents.load(name)`` (imported only then), if
    ``agents.available()`` lists it.
 
+The ``fleet`` task has its own names (:data:`.fleet.POLICIES`: ``fleet-pid``, ``fleet-nmpc``,
+``zero``, ``random``, or ``module:Class`` with ``act``), checked by :func:`.fleet.check_policy`.
+
 Anything else is a ``ValueError`` that lists the valid names. Every policy has SB3's
 ``predict(obs, state, episode_start, deterministic)``.
 """
@@ -109,10 +112,20 @@ def _valid_names(kind: str) -> str:
 
 def check_name(name: str, kind: str) -> None:
     """Raise ``ValueError`` (listing the valid names) unless ``name`` can be resolved."""
+    if kind == "fleet":
+        from .fleet import check_policy
+
+        check_policy(name)
+        return
     if not isinstance(name, str) or not name:
         raise ValueError(f"a policy must be a non-empty name, got {name!r}")
     if name in BUILTINS:
         return
+    if name in ("fleet-pid", "fleet-nmpc"):
+        raise ValueError(
+            f"policy {name!r} drives a fleet (env: fleet) only; valid ones for the {kind} task "
+            f"are: {_valid_names(kind)}"
+        )
     if _is_class_ref(name):
         _class_of(name)
         return

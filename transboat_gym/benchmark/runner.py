@@ -44,8 +44,11 @@ def _one_thread() -> None:
 
 def _cost(spec: EpisodeSpec) -> float:
     """A rough relative cost, to start the long episodes first (better load balance)."""
-    steps = spec.max_episode_steps or {"tracking": 1000, "docking": 400, "bridge": 3000}[spec.kind]
-    return steps * (3.0 if spec.policy == "nmpc" else 1.0)
+    default = {"tracking": 1000, "docking": 400, "bridge": 3000, "fleet": 3000}[spec.kind]
+    steps = spec.max_episode_steps or default
+    if spec.kind == "fleet":  # a step costs more with more boats; larger fleets may not finish
+        steps *= 0.5 + 0.5 * (spec.boats or 1)
+    return steps * (3.0 if spec.policy in ("nmpc", "fleet-nmpc") else 1.0)
 
 
 def run_all(

@@ -3,6 +3,12 @@
 The validator understands the subset of JSON Schema the dict uses (``type`` incl. lists of types,
 ``properties``, ``required``, ``additionalProperties``, ``items``, ``minItems``/``maxItems``,
 ``enum``, ``propertyNames``), so checking needs no extra dependency.
+
+The format stays ``transboat-bench/summary/1``: a fleet task's rows add the optional ``boats``
+(fleet size) and ``layout`` (``bridge | platform``), which with ``task, policy, form, sea`` key
+the row, and a suite with fleet rows adds the optional top-level ``fleet`` object (the scaling
+against one boat and the target). Rows without them, and summaries without fleet rows, are as
+before.
 """
 
 from __future__ import annotations
@@ -33,6 +39,8 @@ _ROW = {
         "policy": {"type": "string"},
         "form": {"type": "string"},
         "sea": {"type": "string"},
+        "boats": {"type": "integer"},
+        "layout": {"enum": ["bridge", "platform"]},
         "episodes": {"type": "integer"},
         "metrics": {
             "type": "object",
@@ -55,6 +63,48 @@ _ENTRY = {
     },
     "additionalProperties": False,
 }
+_PAIR = {"type": "array", "items": {"type": _NUM}, "minItems": 2, "maxItems": 2}
+_SCALING = {
+    "type": "object",
+    "required": ["task", "policy", "form", "layout", "blocks", "boats", "episodes",
+                 "build_time_s", "time_ratio", "speedup", "success_rate", "collisions",
+                 "energy_j"],
+    "properties": {
+        "task": {"type": "string"},
+        "policy": {"type": "string"},
+        "form": {"type": "string"},
+        "layout": {"enum": ["bridge", "platform"]},
+        "blocks": {"type": "integer"},
+        "boats": {"type": "integer"},
+        "episodes": {"type": "integer"},
+        "build_time_s": {"type": _NUM},
+        "build_time_ci95": _PAIR,
+        "time_ratio": {"type": _NUM},
+        "speedup": {"type": _NUM},
+        "success_rate": {"type": _NUM},
+        "collisions": {"type": ["integer", "null"]},
+        "energy_j": {"type": _NUM},
+    },
+    "additionalProperties": False,
+}  # fmt: skip
+_TARGET = {
+    "type": "object",
+    "required": ["quantity", "task", "policy", "form", "blocks", "episodes", "time_ratio",
+                 "collisions", "met", "text"],
+    "properties": {
+        "quantity": {"type": "string"},
+        "task": {"type": "string"},
+        "policy": {"type": "string"},
+        "form": {"type": "string"},
+        "blocks": {"type": "integer"},
+        "episodes": {"type": "integer"},
+        "time_ratio": {"type": _NUM},
+        "collisions": {"type": ["integer", "null"]},
+        "met": {"type": "boolean"},
+        "text": {"type": "string"},
+    },
+    "additionalProperties": False,
+}  # fmt: skip
 SUMMARY_SCHEMA: dict[str, Any] = {
     "type": "object",
     "required": ["format", "suite", "config", "rows", "paper"],
@@ -74,6 +124,15 @@ SUMMARY_SCHEMA: dict[str, Any] = {
             },
             "additionalProperties": False,
         },
+        "fleet": {
+            "type": "object",
+            "required": ["scaling", "targets"],
+            "properties": {
+                "scaling": {"type": "array", "items": _SCALING},
+                "targets": {"type": "array", "items": _TARGET},
+            },
+            "additionalProperties": False,
+        },
     },
     "additionalProperties": False,
 }
@@ -83,6 +142,7 @@ _TYPES = {
     "array": list,
     "string": str,
     "null": type(None),
+    "boolean": bool,
 }
 
 

@@ -2,9 +2,11 @@
 
 Format (``docs/design/benchmark.md``): a mapping with ``name``, ``description`` and ``tasks``,
 each task a mapping with ``name``, ``env``, ``options``, ``policies``, ``forms``, ``seas`` and
-``seeds`` or ``episodes``, ``max_episode_steps``. Unknown keys and bad values are ``ValueError``s
-listing what is allowed; policies are checked when the suite is expanded
-(:func:`.suites.expand`), env options when its envs are first built.
+``seeds`` or ``episodes``, ``max_episode_steps``, and for ``env: fleet`` also ``boats`` (fleet
+sizes, default ``[2]``) and ``layouts`` (``bridge | platform``, default ``[bridge]``). Unknown
+keys and bad values are ``ValueError``s listing what is allowed; policies are checked when the
+suite is expanded (:func:`.suites.expand`; a fleet task's here too), env options when its envs
+are first built.
 """
 
 from __future__ import annotations
@@ -13,14 +15,16 @@ import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from . import fleet
 from .suites import ENV_IDS, SEAS, Suite, SuiteTask
 
 __all__ = ["load"]
 
 _TASK_KEYS = (
     "name", "env", "options", "policies", "forms", "seas", "seeds", "episodes",
-    "max_episode_steps",
+    "max_episode_steps", "boats", "layouts",
 )  # fmt: skip
+_FLEET_KEYS = ("boats", "layouts")
 _SUITE_KEYS = ("name", "description", "tasks")
 # options set by the suite task's own fields, never through ``options``
 _RESERVED_OPTIONS = ("form", "sea_state", "max_episode_steps", "render_mode")
@@ -81,10 +85,17 @@ def _task_from_dict(raw: Any, where: str) -> SuiteTask:
     options = raw.get("options", {}) or {}
     if not isinstance(options, Mapping) or not all(isinstance(k, str) for k in options):
         raise _fail(where, f"options must be a mapping of option names, got {options!r}")
-    reserved = sorted(set(options) & set(_RESERVED_OPTIONS))
+    fleet_task = kind == "fleet"
+    if not fleet_task:
+        stray = [k for k in _FLEET_KEYS if k in raw]
+        if stray:
+            raise _fail(where, f"{stray} only apply to env fleet (a fleet of boats)")
+    not_options = fleet.RESERVED_OPTIONS if fleet_task else _RESERVED_OPTIONS
+    reserved = sorted(set(options) & set(not_options))
     if reserved:
+        fields = "boats/layouts/forms" if fleet_task else "forms/seas"
         raise _fail(
-            where, f"set {reserved} through the task's forms/seas/max_episode_steps, not options"
+            where, f"set {reserved} through the task's {fields}/max_episode_steps, not options"
         )
     if "policies" not in raw:
         raise _fail(where, "policies is required (e.g. [nmpc, pid])")
@@ -107,6 +118,20 @@ def _task_from_dict(raw: Any, where: str) -> SuiteTask:
         if not isinstance(n, int) or isinstance(n, bool) or n < 1:
             raise _fail(where, f"episodes must be a positive integer, got {n!r}")
         seeds = list(range(n))
+    boats: tuple[int, ...] = ()
+    layouts: tuple[str, ...] = ()
+    if fleet_task:
+        boats_raw = raw.get("boats", [2])
+        boats_raw = [boats_raw] if isinstance(boats_raw, int) else boats_raw
+        layouts_raw = raw.get("layouts", ["bridge"])
+        layouts_raw = [layouts_raw] if isinstance(layouts_raw, str) else layouts_raw
+        fleet.check_task(boats_raw, layouts_raw, seas, where)
+        for policy in policies:
+            try:
+                fleet.check_policy(policy)
+            except ValueError as exc:
+                raise _fail(where, str(exc)) from None
+        boats, layouts = tuple(boats_raw), tuple(layouts_raw)
     steps = raw.get("max_episode_steps")
     if steps is not None and (not isinstance(steps, int) or isinstance(steps, bool) or steps < 1):
         raise _fail(where, f"max_episode_steps must be a positive integer, got {steps!r}")
@@ -119,6 +144,8 @@ def _task_from_dict(raw: Any, where: str) -> SuiteTask:
         seeds=tuple(seeds),
         options=tuple(sorted(options.items())),
         max_episode_steps=steps,
+        boats=boats,
+        layouts=layouts,
     )
 
 

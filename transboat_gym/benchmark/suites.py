@@ -6,8 +6,9 @@ crossed with policies x forms x sea states x seeds. :func:`expand` turns a suite
 seed), and :func:`config_hash` fingerprints everything that changes the results, so a resumed run
 can tell that its ``episodes.jsonl`` came from the same configuration.
 
-Built in: ``paper`` (the paper's experiments, the default) and ``quick`` (a smoke version); any
-other suite comes from a YAML file (:func:`load_yaml`, format in ``docs/design/benchmark.md``).
+Built in: ``paper`` (the paper's experiments, the default), ``quick`` (a smoke version) and
+``fleet`` (1, 2 and 4 boats building the 6-block bridge and platform, :mod:`.fleet`); any other
+suite comes from a YAML file (:func:`load_yaml`, format in ``docs/design/benchmark.md``).
 The policy token :data:`SHIPPED_AGENT` stands for "the shipped agent for this task, if one is
 shipped": it expands to the names :func:`agents.available` lists for the task, or to nothing
 with a note.
@@ -43,6 +44,7 @@ ENV_IDS: dict[str, str] = {
     "tracking": "TransBoat/Tracking-v0",
     "docking": "TransBoat/Docking-v0",
     "bridge": "TransBoat/Bridge-v0",
+    "fleet": "construction_v0",  # the PettingZoo env transboat_gym.multiagent.construction_v0
 }
 SEAS = ("calm", "turbulent")
 SHIPPED_AGENT = "shipped-agent"
@@ -57,6 +59,8 @@ class SuiteTask:
     ``name`` is the row's ``task`` in ``summary.json`` (e.g. ``tracking-square``); ``kind`` is
     ``tracking | docking | bridge``; ``options`` are the env's other options (``trajectory``,
     ``fidelity``, ``n_blocks``...); ``max_episode_steps`` ``None`` keeps the env's default.
+    A ``fleet`` task also crosses ``boats`` (fleet sizes) x ``layouts`` (``bridge | platform``);
+    the other kinds leave both empty.
     """
 
     name: str
@@ -67,13 +71,15 @@ class SuiteTask:
     seeds: tuple[int, ...]
     options: tuple[tuple[str, Any], ...] = ()
     max_episode_steps: int | None = None
+    boats: tuple[int, ...] = ()
+    layouts: tuple[str, ...] = ()
 
     @property
     def env_id(self) -> str:
         return ENV_IDS[self.kind]
 
     def as_dict(self) -> dict[str, Any]:
-        return {
+        d = {
             "name": self.name,
             "env": self.kind,
             "options": dict(self.options),
@@ -83,6 +89,9 @@ class SuiteTask:
             "seeds": list(self.seeds),
             "max_episode_steps": self.max_episode_steps,
         }
+        if self.kind == "fleet":  # only there: the other suites keep their config hashes
+            d["boats"], d["layouts"] = list(self.boats), list(self.layouts)
+        return d
 
 
 @dataclass(frozen=True)
@@ -96,7 +105,11 @@ class Suite:
 
 @dataclass(frozen=True)
 class EpisodeSpec:
-    """One episode: everything a worker needs, and nothing that differs between workers."""
+    """One episode: everything a worker needs, and nothing that differs between workers.
+
+    ``boats`` and ``layout`` are a fleet episode's (``None`` for the other kinds); they join its
+    id and row key only there, so the other episodes keep their ids.
+    """
 
     suite: str
     task: str
@@ -108,13 +121,21 @@ class EpisodeSpec:
     options: tuple[tuple[str, Any], ...]
     max_episode_steps: int | None
     config: str
+    boats: int | None = None
+    layout: str | None = None
 
     @property
     def id(self) -> str:
-        return json.dumps([self.suite, self.task, self.policy, self.form, self.sea, self.seed])
+        fields = [self.suite, self.task, self.policy, self.form, self.sea, self.seed]
+        if self.kind == "fleet":
+            fields += [self.boats, self.layout]
+        return json.dumps(fields)
 
     @property
-    def row_key(self) -> tuple[str, str, str, str]:
+    def row_key(self) -> tuple:
+        """``(task, policy, form, sea)``, and ``(boats, layout)`` after them for a fleet."""
+        if self.kind == "fleet":
+            return self.task, self.policy, self.form, self.sea, self.boats, self.layout
         return self.task, self.policy, self.form, self.sea
 
     @property
@@ -196,7 +217,28 @@ def _quick() -> Suite:
     )
 
 
-BUILTIN_SUITES = {"paper": _paper, "quick": _quick}
+def _fleet() -> Suite:
+    return Suite(
+        "fleet",
+        (
+            SuiteTask(
+                name="fleet",
+                kind="fleet",
+                policies=("fleet-pid",),
+                forms=("contracted",),
+                seas=("calm",),
+                seeds=tuple(range(20)),
+                options=(("n_blocks", 6),),  # the platform: 2 rows x 3 (design.platform_rows)
+                boats=(1, 2, 4),
+                layouts=("bridge", "platform"),
+            ),
+        ),
+        "1, 2 and 4 boats (baselines.FleetPlanner, PID) building the 6-block bridge and "
+        "platform: build time, collisions, energy and the scaling against one boat",
+    )
+
+
+BUILTIN_SUITES = {"paper": _paper, "quick": _quick, "fleet": _fleet}
 
 
 def get_suite(name_or_path: str) -> Suite:
@@ -261,6 +303,9 @@ def expand(suite: Suite) -> list[EpisodeSpec]:
     cfg = config_hash(suite)
     specs: list[EpisodeSpec] = []
     for task in suite.tasks:
+        if task.kind == "fleet":
+            specs.extend(_expand_fleet(suite.name, task, cfg))
+            continue
         for policy in task.policies:
             registry.check_name(policy, task.kind)
             trained_form = registry.agent_form(policy)
@@ -287,3 +332,34 @@ def expand(suite: Suite) -> list[EpisodeSpec]:
     if len(set(ids)) != len(ids):
         raise ValueError(f"suite {suite.name!r} lists an episode twice")
     return specs
+
+
+def _expand_fleet(suite: str, task: SuiteTask, cfg: str) -> list[EpisodeSpec]:
+    """A fleet task's episodes: policies x layouts x boats x forms x seeds (calm water)."""
+    from . import fleet
+
+    fleet.check_task(list(task.boats), list(task.layouts), task.seas, f"task {task.name!r}")
+    for policy in task.policies:
+        fleet.check_policy(policy)
+    return [
+        EpisodeSpec(
+            suite,
+            task.name,
+            task.kind,
+            policy,
+            form,
+            sea,
+            int(seed),
+            task.options,
+            task.max_episode_steps,
+            cfg,
+            int(boats),
+            layout,
+        )
+        for policy in task.policies
+        for layout in task.layouts
+        for boats in task.boats
+        for form in task.forms
+        for sea in task.seas
+        for seed in task.seeds
+    ]

@@ -1,8 +1,11 @@
 """Episode records -> ``summary.json`` rows (schema: :mod:`.schema`).
 
-One row per (suite task, policy, form, sea state), in the suite's order, with every metric its
-episodes report aggregated by :func:`.stats.aggregate`. Rows depend on the records only, not on
-the order they finished in, so the summary is the same for any number of workers.
+One row per (suite task, policy, form, sea state), and for a fleet task also per fleet size and
+layout (the row's optional ``boats`` and ``layout``), in the suite's order, with every metric
+its episodes report aggregated by :func:`.stats.aggregate`. A suite with fleet tasks also gets
+the ``fleet`` object (:func:`.fleet.scaling`: build time against one boat, the issue's
+target). Rows depend on the records only, not on the order they finished in, so the summary is
+the same for any number of workers.
 """
 
 from __future__ import annotations
@@ -10,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-from . import paper, stats
+from . import fleet, paper, stats
 from .metrics import METRICS
 from .suites import Suite, config_hash, expand
 
@@ -21,35 +24,34 @@ FORMAT = "transboat-bench/summary/1"
 
 def build_rows(suite: Suite, records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     by_id = {r["id"]: r for r in records}
-    groups: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
+    groups: dict[tuple, list[dict[str, Any]]] = {}
     for spec in expand(suite):
         if spec.id in by_id:
             groups.setdefault(spec.row_key, []).append(by_id[spec.id])
     rows = []
-    for (task, policy, form, sea), recs in groups.items():
+    for key, recs in groups.items():
+        task, policy, form, sea = key[:4]
+        # a fleet row's bootstrap seed names its fleet size and layout too
+        names_for_seed = [str(k) for k in key]
         names = [k for k in METRICS if any(k in r["metrics"] for r in recs)]
         row_metrics = {
             k: stats.aggregate(
-                [r["metrics"].get(k) for r in recs], stats.seed_for(task, policy, form, sea, k)
+                [r["metrics"].get(k) for r in recs], stats.seed_for(*names_for_seed, k)
             )
             for k in names
         }
-        rows.append(
-            {
-                "task": task,
-                "policy": policy,
-                "form": form,
-                "sea": sea,
-                "episodes": len(recs),
-                "metrics": row_metrics,
-            }
-        )
+        row: dict[str, Any] = {"task": task, "policy": policy, "form": form, "sea": sea}
+        if len(key) == 6:
+            row["boats"], row["layout"] = key[4], key[5]
+        row["episodes"] = len(recs)
+        row["metrics"] = row_metrics
+        rows.append(row)
     return rows
 
 
 def build_summary(suite: Suite, records: Iterable[dict[str, Any]]) -> dict[str, Any]:
     rows = build_rows(suite, records)
-    return {
+    out = {
         "format": FORMAT,
         "suite": suite.name,
         "config": config_hash(suite),
@@ -57,3 +59,7 @@ def build_summary(suite: Suite, records: Iterable[dict[str, Any]]) -> dict[str, 
         "rows": rows,
         "paper": paper.compare(suite, rows),
     }
+    scaled = fleet.scaling(suite, rows)
+    if scaled is not None:  # only a suite with fleet rows: the others' summaries are unchanged
+        out["fleet"] = scaled
+    return out
