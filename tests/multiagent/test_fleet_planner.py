@@ -1,4 +1,5 @@
-"""FleetPlanner: two boats build the two-block bridge of ``construction_v0`` without touching."""
+"""FleetPlanner: fleets build the bridge and the platform of ``construction_v0`` without a
+boat-boat contact."""
 
 from __future__ import annotations
 
@@ -12,8 +13,8 @@ from baselines import FleetPlanner
 from transboat_gym.multiagent import construction_v0
 
 
-def _episode(seed: int) -> dict:
-    env = construction_v0.parallel_env(n_boats=2, n_blocks=2, layout="bridge")
+def _episode(seed: int, n_boats: int = 2, n_blocks: int = 2, layout: str = "bridge") -> dict:
+    env = construction_v0.parallel_env(n_boats=n_boats, n_blocks=n_blocks, layout=layout)
     obs, _ = env.reset(seed=seed)
     planner = FleetPlanner(env, controller="pid")
     core = env.core
@@ -24,12 +25,13 @@ def _episode(seed: int) -> dict:
         assert set(actions) == set(env.agents)
         obs, _, _, _, _ = env.step(actions)
         steps += 1
-        d = float(np.hypot(*(core.q[:2, 0] - core.q[:2, 1])))
-        gap = d - core.radius[0] - core.radius[1]
-        min_gap = min(min_gap, gap)
-        contacts += int(gap < 0.0)
-        picked |= {i for i in range(2) if core.carried[i] >= 0}
-        trace.append(core.q[:3, :2].copy())
+        for i in range(n_boats):
+            for k in range(i + 1, n_boats):
+                d = float(np.hypot(*(core.q[:2, i] - core.q[:2, k])))
+                min_gap = min(min_gap, d - core.radius[i] - core.radius[k])
+        contacts += int(core.boat_touched[:n_boats].any())  # hulls and carried blocks
+        picked |= {i for i in range(n_boats) if core.carried[i] >= 0}
+        trace.append(core.q[:3, :n_boats].copy())
     return {
         "placed": core.n_filled,
         "success": core.success,
@@ -47,6 +49,15 @@ def test_two_boats_build_the_two_block_bridge_without_contact():
     assert run["picked"] == {0, 1}  # both boats carried a block (not one boat doing it all)
     assert run["contacts"] == 0 and run["min_gap"] > 0.05
     assert run["steps"] < construction_v0.DEFAULT_MAX_CYCLES
+
+
+@pytest.mark.parametrize(("n_boats", "layout", "seed"), [(4, "bridge", 0), (4, "platform", 1)])
+def test_four_boats_build_six_blocks_without_contact(n_boats, layout, seed):
+    """Two at work (``max_working``), two parked clear of the work."""
+    run = _episode(seed, n_boats=n_boats, n_blocks=6, layout=layout)
+    assert run["success"] and run["placed"] == 6
+    assert run["contacts"] == 0 and run["min_gap"] > 0.05
+    assert len(run["picked"]) == 2
 
 
 def test_seeded_runs_reproduce():
@@ -83,6 +94,10 @@ def test_bad_input_is_a_clear_error():
         FleetPlanner(env, controller="lqr")
     with pytest.raises(ValueError, match="unknown FleetPlanner option"):
         FleetPlanner(env, speed=1.0)
+    with pytest.raises(ValueError, match="max_working must be a positive integer"):
+        FleetPlanner(env, max_working=0)
+    with pytest.raises(ValueError, match="safety_m"):
+        FleetPlanner(env, safety_m=-1.0)
     planner = FleetPlanner(env)
     obs, _ = env.reset(seed=0)
     with pytest.raises(ValueError, match="unknown agents"):

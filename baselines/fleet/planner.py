@@ -1,24 +1,25 @@
 """A multi-boat planner baseline over ``construction_v0``: Algorithm 1 for every boat of a fleet,
-with block assignment, zone sequencing and priority-based collision avoidance.
+with block assignment, turn-ordered access to the depot and the structure, and reserved water.
 
 :class:`FleetPlanner` is a policy over the PettingZoo parallel env: a dict of observations in, a
 dict of actions out (``act`` and SB3-style ``predict``). Each control step it
 
 1. **assigns** blocks to boats: at an episode's start the Hungarian assignment
-   (``scipy.optimize.linear_sum_assignment``) of boats to free blocks by the distance to each
-   block's pickup preparation pose; a boat that has placed its block claims the nearest block
-   nobody has (greedy). Claims are numbered (the boat's *turn*): turn ``k`` delivers to the
-   ``k``-th slot of the structure (row by row), and a lower turn means a higher priority;
-2. **sequences** the boats through two zones, one boat at a time in each: the *depot* (from the
-   pickup preparation pose until the boat, carrying, is ``zone_radius_m`` from it) and the
-   *structure head* (from the assembly preparation pose until the boat, backed off, is
-   ``zone_radius_m`` from the slot). A boat waits for a zone at a holding point (the depot's on
-   the ``+y`` side of the pool, the structure's ``1.4 m`` toward the pool centre from its slot's
-   preparation pose); the depot is granted in turn order, the structure head to turn ``k`` once
-   the ``k`` slots before its own are filled;
-3. **avoids collisions by priority**: a boat within ``safety_m`` (gap between the hulls, a
-   carried block counted in) of a boat of higher priority gives way, moving straight away from
-   it, until the gap opens; and
+   (``scipy.optimize.linear_sum_assignment``) of the first ``max_working`` boats to free blocks
+   by the distance to each block's pickup preparation pose; a boat that has placed its block
+   claims the nearest block nobody has (greedy), while fewer than ``max_working`` boats have
+   one. Claims are numbered (the boat's *turn*): turn ``k`` delivers to the ``k``-th slot of
+   the structure (row by row); boats without a block park clear of the work;
+2. **sequences** the boats: a boat goes for its block when it has the lowest turn of those
+   waiting and no boat is going for a block within ``1.5 m`` of it; it goes to its slot once
+   every slot before it is filled, waiting at a spot diagonally off the slot's preparation pose
+   until then; after release it backs off and leaves the structure's head along the row;
+3. keeps the boats apart by **reserving water** (:meth:`_arbitrate`, :mod:`.traffic`): a boat
+   moves only within the discs it will sweep over the next seconds toward its goal, granted in
+   priority order (boats at the structure, then carrying, then picking up, then waiting) when
+   they keep ``safety_m`` from every other boat's claim; a boat not granted holds and asks the
+   boats standing in its way to step aside (to a new waiting spot, or ``0.5-1 m`` into open
+   water); and
 4. runs the **single-boat procedure** of :class:`~baselines.planners.BridgePlanner` (pickup
    preparation, approach with the magnet on, back off, turn, assembly preparation, approach,
    release, back off) for its block and slot, through the planners' own moving setpoint and low
@@ -32,8 +33,13 @@ from the :class:`~transboat_gym.multiagent.core.ConstructionCore` that the env h
 construction observation describes the *nearest* free block, not the one assigned to the boat.
 Velocities, ``l``, carrying and docked come from each agent's observation.
 
-Memory, ``state (K, 3 + W)``: per boat its block (``-1``: none), its turn, the finish order
-(``-1``: not finished), then the planner's row (``STATE_COLUMNS``; ``W`` columns).
+Memory, ``state (K, 15 + W)``: per boat its block (``-1``: none), its turn, the finish order,
+its reservation (11 columns) and the steps it has held, then the planner's row
+(``STATE_COLUMNS``; ``W`` columns).
+
+Measured (``docs/design/multiagent.md``): with the default ``max_working=2`` 1, 2 and 4 boats
+build the 6-block bridge and the 2 x 3 platform on every one of 20 seeds without a boat-boat
+contact; more boats at work at once deadlock on some seeds in the 6 m pool.
 """
 
 from __future__ import annotations
@@ -43,19 +49,32 @@ from typing import Any
 
 import numpy as np
 
-from .planners import Controller, _Planner, _wrap
+from ..planners import Controller, _Planner, _wrap
+from .right_of_way import RightOfWay
+from .state import (
+    _ATT,
+    _BLOCK,
+    _DONE,
+    _EXIT,
+    _GOAL,
+    _MODE,
+    _N_FLEET,
+    _PARKED,
+    _PSI,
+    _READY,
+    _RES,
+    _STUCK,
+    _TIMER,
+    _TURN,
+    _TURN_OUT,
+    _WAIT_DEPOT,
+    _WAIT_HEAD,
+)  # fmt: skip
 
 __all__ = ["FleetPlanner"]
 
-_BLOCK, _TURN, _DONE = 0, 1, 2
-_N_FLEET = 3
-_MODE, _TIMER, _PSI, _READY, _GOAL, _ATT = 0, 7, 8, 9, 10, 13
-# modes 0-7 as BridgePlanner's; the fleet's own:
-_WAIT_DEPOT, _WAIT_HEAD, _LEAVE, _PARKED = 8, 9, 10, 11
-_DEPOT_MODES = (0, 1, 2, 3)
-_HEAD_MODES = (4, 5, 6, 7)
 _OPTIONS = (
-    "cruise_speed_mps", "approach_speed_mps", "turn_rate_rps", "safety_m", "zone_radius_m",
+    "cruise_speed_mps", "approach_speed_mps", "turn_rate_rps", "safety_m", "max_working",
 )  # fmt: skip
 
 
@@ -101,10 +120,10 @@ class _FleetDriver(_Planner):
         return float(q[0, i]), float(q[1, i]), float(_wrap(q[2, i]))
 
     def plan(self, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> tuple[Any, ...]:
-        return self.fleet._plan(int(o[-1]), o, row, p)
+        return self.fleet._plans[int(o[-1])]
 
 
-class FleetPlanner:
+class FleetPlanner(RightOfWay):
     """Algorithm 1 for a fleet on ``construction_v0`` (see the module's docstring).
 
     Args:
@@ -112,8 +131,10 @@ class FleetPlanner:
         controller: ``"pid"`` (the default) or ``"nmpc"`` (:class:`~.planners.Controller`).
         cruise_speed_mps, approach_speed_mps, turn_rate_rps: the setpoint's speeds (0.3 m/s,
             0.05 m/s, 0.5 rad/s), as :class:`~.planners.BridgePlanner`'s.
-        safety_m: the hull gap below which a lower-priority boat gives way [m] (0.35).
-        zone_radius_m: the distance that frees a zone [m] (1.5).
+        safety_m: the gap kept between the water two boats claim [m] (0.15; a carried block
+            counted in).
+        max_working: boats at work at once (2; at most ``K``); the others park clear of the
+            work.
 
     ``act(observations)`` keeps the memory in the object (reset on ``env.reset``: call
     :meth:`reset`, or it is reset when the observations hold every agent at ``t = 0``);
@@ -143,7 +164,7 @@ class FleetPlanner:
                 f"unknown controller {controller!r}; valid ones are: "
                 f"{', '.join(c.value for c in Controller)}"
             ) from None
-        own = {k: options.pop(k) for k in ("safety_m", "zone_radius_m") if k in options}
+        own = {k: options.pop(k) for k in ("safety_m", "max_working") if k in options}
         unknown = set(options) - set(_OPTIONS)
         if unknown:
             raise ValueError(
@@ -153,13 +174,13 @@ class FleetPlanner:
         self.core = base.core
         self.agents = list(base.possible_agents)
         self.K, self.M = self.core.K, self.core.M
-        self.safety = float(own.get("safety_m", 0.35))
-        self.zone_r = float(own.get("zone_radius_m", 1.5))
-        if not (0.0 < self.safety <= 1.0) or not (0.5 <= self.zone_r <= 4.0):
-            raise ValueError(
-                f"safety_m must lie in (0, 1] m and zone_radius_m in [0.5, 4] m, got "
-                f"{self.safety}, {self.zone_r}"
-            )
+        self.safety = float(own.get("safety_m", 0.15))
+        working = own.get("max_working", 2)
+        if not (0.0 < self.safety <= 1.0):
+            raise ValueError(f"safety_m must lie in (0, 1] m, got {self.safety}")
+        if isinstance(working, bool) or not isinstance(working, (int, np.integer)) or working < 1:
+            raise ValueError(f"max_working must be a positive integer, got {working!r}")
+        self.max_working = min(int(working), self.K)
         self.driver = _FleetDriver(self, controller, **options)
         self.controller = self.driver.controller
         c = self.core
@@ -167,7 +188,17 @@ class FleetPlanner:
         self.arm0 = float(c.L0 + c.docking.interface_offset_m)
         self.prep = float(c.docking.prep_distance_m)
         self.half_w = float(c.block.width_m / 2)
-        self.block_reach = float(c.docking.interface_offset_m + c.block.width_m + 0.05)
+        self.block_r = 0.5 * math.hypot(c.block.length_m, c.block.width_m)
+        from transboat_gym.tasks.references import POOL_HALF_SIZE_M
+
+        self.pool_half = float(POOL_HALF_SIZE_M)
+        self.horizon_s, self.evade_m, self.block_margin = 3.0, 0.5, 0.05
+        self.depot_exit_m, self.depot_wait_m, self.depot_gap = 0.5, 1.0, 1.5
+        self.head_wait_m, self.exit_m = (0.8, 1.0), 0.6
+        self.stop_s, self.stuck_s, self.wait_clearance = 1.0, 5.0, 0.2
+        self.structure_keep_m = 0.5
+        self.segment_s, self.renew_s, self.aside_s = 3.0, 1.5, 6.0
+        self._stuck_by: dict[int, list[int]] = {}
         self.state_width = _N_FLEET + self.driver.state_width
         self._state: np.ndarray | None = None
         self._grants: dict[str, int] = {}
@@ -176,6 +207,7 @@ class FleetPlanner:
     def initial_state(self) -> np.ndarray:
         s = np.zeros((self.K, self.state_width))
         s[:, _BLOCK], s[:, _TURN], s[:, _DONE] = -1.0, -1.0, -1.0
+        s[:, _RES], s[:, _STUCK] = np.nan, 0.0
         return s
 
     def reset(self) -> None:
@@ -202,25 +234,16 @@ class FleetPlanner:
         by = slot[1] + beyond_m * math.sin(slot[2])
         return np.r_[bx - d * math.cos(psi), by - d * math.sin(psi), psi]
 
-    # waiting and parking spots along the pool's +y and -y walls, clear of the depot (-x wall)
-    # and of the bridge's slots (+x wall) [m, m, rad]
-    _HOLDS = ((-0.2, 2.3), (1.1, 2.3), (-1.5, 2.3))
-    _PARKS = ((-0.9, -2.3), (0.4, -2.3), (1.7, -2.3))
-
-    def _depot_hold(self, rank: int) -> np.ndarray:
-        x, y = self._HOLDS[min(rank, len(self._HOLDS) - 1)]
-        return np.array([x, y, math.pi])
-
-    def _park(self, i: int) -> np.ndarray:
-        """Boat ``i``'s parking spot, by its rank among the boats without work."""
-        fleet, rows = self._fleet, self._rows
-        rank = sum(
-            1 for k in range(self.K)
-            if k != i and int(rows[k, _MODE]) in (_LEAVE, _PARKED)
-            and 0 <= fleet[k, _DONE] < fleet[i, _DONE]
-        )  # fmt: skip
-        x, y = self._PARKS[min(rank, len(self._PARKS) - 1)]
-        return np.array([x, y, 0.0])
+    def _head_wait(self, i: int, s: int, l: float) -> np.ndarray:
+        """Where a boat waits for slot ``s``: ``head_wait_m`` (along the row, back from the
+        structure) off the slot's preparation pose, diagonally clear of the boat at the slot
+        before, inside the pool."""
+        along, back = self.head_wait_m
+        goal = self._slot_goal(s, l, self.prep + along)
+        goal[:2] -= back * np.array([math.cos(goal[2]), math.sin(goal[2])])
+        lim = self.pool_half - float(self.core.radius[i]) - 0.1
+        goal[:2] = np.clip(goal[:2], -lim, lim)
+        return goal
 
     def _reach(self, i: int) -> float:
         """Boat ``i``'s extent from its centre: the hull disc, or the far edge of its block."""
@@ -245,7 +268,7 @@ class FleetPlanner:
                 cost[i, k] = math.hypot(*(g[:2] - c.q[:2, i]))
         rows, cols = linear_sum_assignment(cost)
         order = np.argsort(cost[rows, cols], kind="stable")
-        for turn, m in enumerate(order):
+        for turn, m in enumerate(order[: self.max_working]):
             fleet[rows[m], _BLOCK] = free[cols[m]]
             fleet[rows[m], _TURN] = turn
 
@@ -253,6 +276,8 @@ class FleetPlanner:
         """Boat ``i`` takes the nearest free block nobody has claimed (greedy); False: none."""
         c = self.core
         taken = {int(b) for b in fleet[:, _BLOCK] if b >= 0}
+        if len(taken) >= self.max_working:  # enough boats at work: it stays parked
+            return False
         best, bj = math.inf, -1
         for j in range(self.M):
             if j in taken or c.carrier[j] >= 0 or c.slot_of[j] >= 0:
@@ -267,83 +292,55 @@ class FleetPlanner:
         fleet[i, _TURN] = fleet[:, _TURN].max() + 1
         return True
 
-    def _holds_zone(self, k: int, zone: str, rows: np.ndarray, fleet: np.ndarray) -> bool:
-        mode = int(rows[k, _MODE])
-        if zone == "depot":
-            if mode in _DEPOT_MODES:
-                return True
-            if mode == _WAIT_HEAD or mode in _HEAD_MODES:
-                j = int(fleet[k, _BLOCK])
-                start = self.core.depot[j]  # the block's depot place
-                return math.hypot(*(self.core.q[:2, k] - start[:2])) < self.zone_r + 0.9
-            return False
-        if mode in _HEAD_MODES:
-            return True
-        if mode == _LEAVE:
-            return True
-        return False
-
-    def _zone_free(self, i: int, zone: str) -> bool:
-        fleet, rows = self._fleet, self._rows
-        return not any(k != i and self._holds_zone(k, zone, rows, fleet) for k in range(self.K))
-
     def _slot_for(self, turn: int) -> int:
         return min(max(turn, 0), self.M - 1)
 
     def _head_ready(self, i: int) -> bool:
+        """Every slot before boat ``i``'s is filled (the row grows from its anchored end)."""
         s = self._slot_for(int(self._fleet[i, _TURN]))
-        filled_before = all(self.core.filled[t] >= 0 for t in range(s))
-        return filled_before and self._zone_free(i, "head")
+        return all(self.core.filled[t] >= 0 for t in range(s))
 
     def _depot_next(self, i: int) -> bool:
-        """Boat ``i`` is the lowest turn of the boats waiting for the depot and it is free."""
-        fleet, rows = self._fleet, self._rows
+        """Boat ``i`` has the lowest turn of the boats waiting for the depot, and no boat is
+        going for a block within ``depot_gap`` of its own."""
+        fleet, rows, c = self._fleet, self._rows, self.core
         mine = fleet[i, _TURN]
+        here = c.q[:2, self.K + int(fleet[i, _BLOCK])]
         for k in range(self.K):
-            if k != i and int(rows[k, _MODE]) == _WAIT_DEPOT and 0 <= fleet[k, _TURN] < mine:
-                return False
-        return self._zone_free(i, "depot")
-
-    def _give_way(self, i: int, p: np.ndarray) -> np.ndarray | None:
-        """A goal straight away from the nearest higher-priority boat closer than ``safety_m``
-        (``None``: nobody near)."""
-        c = self.core
-        key = self._priority(i)
-        worst, away = math.inf, None
-        for k in range(self.K):
-            if k == i or not c.alive[k] or self._priority(k) >= key:
+            if k == i:
                 continue
-            d = c.q[:2, i] - c.q[:2, k]
-            dist = math.hypot(*d)
-            gap = dist - self._reach(i) - self._reach(k)
-            if gap < self.safety and gap < worst:
-                worst, away = gap, d / max(dist, 1e-9)
-        if away is None:
-            return None
-        lim = 3.0 - self._reach(i) - 0.3  # giving way never pushes a boat onto the wall
-        target = np.clip(p[:2] + 0.3 * away, -lim, lim)
-        return np.r_[target, p[2]]
+            mode = int(rows[k, _MODE])
+            if mode == _WAIT_DEPOT and 0 <= fleet[k, _TURN] < mine:
+                return False
+            if mode in (0, 1) and fleet[k, _BLOCK] >= 0:  # going for a block near its own
+                there = c.q[:2, self.K + int(fleet[k, _BLOCK])]
+                if math.hypot(*(here - there)) < self.depot_gap:
+                    return False
+        return True
 
-    def _priority(self, k: int) -> tuple[int, int]:
+    def _priority(self, k: int) -> tuple[int, int, int]:
+        """Lower is first: boats at the structure, then carrying, then picking up, then
+        waiting for the depot, then without work; by turn within each."""
         mode = int(self._rows[k, _MODE])
         turn = int(self._fleet[k, _TURN])
-        if self._fleet[k, _BLOCK] < 0 or mode in (_PARKED, _WAIT_DEPOT) or turn < 0:
-            return (10_000, k)
-        return (turn, k)
+        if self._fleet[k, _BLOCK] < 0 or mode == _PARKED or turn < 0:
+            return (4, 0, k)
+        rank = {
+            4: 0,
+            5: 0,
+            6: 0,
+            7: 0,
+            _EXIT: 0,
+            2: 1,
+            3: 1,
+            _TURN_OUT: 1,
+            _WAIT_HEAD: 1,
+            0: 2,
+            1: 2,
+        }.get(mode, 3)
+        return (rank, turn, k)
 
-    def _plan(self, i: int, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> tuple[Any, ...]:
-        """Boat ``i``'s mode step: ``(goal, speed, magnet, l_cmd)`` as ``_Planner.plan``."""
-        self._rows[i] = row  # the driver works on a copy: keep the fleet's view current
-        out = self._mode_step(i, o, row, p)
-        self._rows[i] = row
-        goal, _, magnet, l_cmd = out
-        mode = int(row[_MODE])
-        if goal is not None and mode not in (1, 5, 6):  # not while touching a face
-            way = self._give_way(i, p)
-            if way is not None:
-                return way, self.driver.cruise, magnet, l_cmd
-        return out
-
+    # ------------------------------------------------------------------ right of way
     def _mode_step(self, i: int, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> Any:
         d, c, fleet = self.driver, self.core, self._fleet
         ix, l = d.ix, float(o[d.ix["l"]])
@@ -355,28 +352,23 @@ class FleetPlanner:
         if c.success:
             return None, 0.0, False, l
         j = int(fleet[i, _BLOCK])
-        if mode == _PARKED:
+        if mode == _PARKED:  # no block left: stay put (and step aside for anyone who asks)
             if j < 0 and not self._claim(i, fleet):
-                return self._park(i), d.cruise, False, l
-            d.enter(row, _WAIT_DEPOT, p)
+                return row[_GOAL : _GOAL + 3].copy(), d.cruise, False, l
+            d.enter(row, _WAIT_DEPOT, p, self._wait_spot(i, p))
             return self._mode_step(i, o, row, p)
         if j < 0:
-            d.enter(row, _PARKED, p)
+            d.enter(row, _PARKED, p, self._wait_spot(i, p))
             return self._mode_step(i, o, row, p)
         if mode == _WAIT_DEPOT:
             if self._depot_next(i):
                 d.enter(row, 0, p, np.zeros(3))
                 return self._mode_step(i, o, row, p)
-            rank = sum(
-                1 for k in range(self.K)
-                if k != i and int(self._rows[k, _MODE]) == _WAIT_DEPOT
-                and 0 <= fleet[k, _TURN] < fleet[i, _TURN]
-            )  # fmt: skip
-            return self._depot_hold(rank), d.cruise, False, l
+            return row[_GOAL : _GOAL + 3].copy(), d.cruise, False, l  # its waiting spot
         if mode == 0:
             if (c.carrier[j] >= 0 and c.carrier[j] != i) or c.slot_of[j] >= 0:  # gone: pick anew
                 fleet[i, _BLOCK] = -1
-                d.enter(row, _PARKED, p)
+                d.enter(row, _PARKED, p, self._wait_spot(i, p))
                 return self._mode_step(i, o, row, p)
             goal = self._pick_goal(j, l, self.prep)
             if d.reached(row, p, goal, nu):
@@ -399,17 +391,25 @@ class FleetPlanner:
                 d.enter(row, 0, p, np.zeros(3))
                 return self._mode_step(i, o, row, p)
             return goal, d.approach, True, l
-        if not carrying and mode in (2, 3, _WAIT_HEAD, 4):  # lost the block: fetch it again
-            d.enter(row, _WAIT_DEPOT, p)
+        if not carrying and mode in (2, 3, _TURN_OUT, _WAIT_HEAD, 4):  # lost it: fetch it again
+            d.enter(row, _WAIT_DEPOT, p, self._wait_spot(i, p))
             return self._mode_step(i, o, row, p)
         s = self._slot_for(int(fleet[i, _TURN]))
         if mode == 2:
             goal = row[_GOAL : _GOAL + 3].copy()
             if d.reached(row, p, goal, nu, 0.06, 0.15):
-                d.enter(row, 3, p, np.r_[p[:2], self._slot_goal(s, l, 0.0)[2]])
+                # out of the depot first, then turn: clear of the neighbouring blocks
+                out = p[:2] - self.depot_exit_m * np.array([math.cos(p[2]), math.sin(p[2])])
+                d.enter(row, 3, p, np.r_[out, p[2]])
                 return self._mode_step(i, o, row, p)
             return goal, min(2.0 * d.approach, d.cruise), True, l
         if mode == 3:
+            goal = row[_GOAL : _GOAL + 3]
+            if d.reached(row, p, goal, nu, 0.08, 0.15):
+                d.enter(row, _TURN_OUT, p, np.r_[p[:2], self._slot_goal(s, l, 0.0)[2]])
+                return self._mode_step(i, o, row, p)
+            return goal, d.cruise, True, l
+        if mode == _TURN_OUT:
             goal = row[_GOAL : _GOAL + 3]
             if d.reached(row, p, goal, nu, 0.08, 0.08):
                 d.enter(row, _WAIT_HEAD, p)
@@ -419,10 +419,7 @@ class FleetPlanner:
             if self._head_ready(i):
                 d.enter(row, 4, p)
                 return self._mode_step(i, o, row, p)
-            hold = self._slot_goal(s, l, self.prep + 0.6)
-            hold[0] -= 1.4 * math.cos(hold[2])
-            hold[1] -= 1.4 * math.sin(hold[2])
-            return hold, d.cruise, True, l
+            return self._head_wait(i, s, l), d.cruise, True, l
         if mode == 4:
             goal = self._slot_goal(s, l, self.prep)
             if d.reached(row, p, goal, nu):
@@ -434,7 +431,7 @@ class FleetPlanner:
                 d.enter(row, 6, p)
                 return self._mode_step(i, o, row, p)
             if not carrying:
-                d.enter(row, _WAIT_DEPOT, p)
+                d.enter(row, _WAIT_DEPOT, p, self._wait_spot(i, p))
                 return self._mode_step(i, o, row, p)
             if t > 40.0:
                 d.enter(row, 4, p)
@@ -450,16 +447,19 @@ class FleetPlanner:
             goal = row[_GOAL : _GOAL + 3]
             if d.reached(row, p, goal, nu, 0.08, 0.15):
                 fleet[i, _DONE] = fleet[:, _DONE].max() + 1
-                d.enter(row, _LEAVE, p)
+                slot = c.slots[s]
+                back = np.array([math.cos(p[2]), math.sin(p[2])])
+                along = np.array([math.cos(slot[2]), math.sin(slot[2])])
+                d.enter(row, _EXIT, p, np.r_[p[:2] - self.exit_m * (back + 0.5 * along), p[2]])
                 return self._mode_step(i, o, row, p)
             return goal, min(3.0 * d.approach, d.cruise), False, l
-        # _LEAVE: off to a parking spot until the structure head is free for the next boat
-        slot = c.slots[s]
-        if math.hypot(*(p[:2] - slot[:2])) > self.zone_r + 0.5:
+        # _EXIT: clear of the structure's head for the next boat, then the next block
+        goal = row[_GOAL : _GOAL + 3]
+        if d.reached(row, p, goal, nu, 0.1, 0.2):
             fleet[i, _BLOCK] = -1
-            d.enter(row, _PARKED, p)
+            d.enter(row, _PARKED, p, self._wait_spot(i, p))
             return self._mode_step(i, o, row, p)
-        return self._park(i), d.cruise, False, l
+        return goal, d.cruise, False, l
 
     # ------------------------------------------------------------------ policy
     def _obs_matrix(self, observations: dict[str, Any]) -> np.ndarray:
@@ -507,13 +507,20 @@ class FleetPlanner:
         if (fleet[:, _TURN] < 0).all():
             self._assign(fleet)
         rows = state[:, _N_FLEET:]
+        self._fleet, self._rows, self._res = fleet, rows, fleet[:, _RES]
         for i in np.flatnonzero(rows[:, _READY] == 0.0):  # a fresh row waits for the depot
-            p = self.driver.pose(obs[i], rows[i])
+            p = np.array(self.driver.pose(obs[i], rows[i]))
             rows[i, _READY], rows[i, _PSI] = 1.0, p[2]
-            self.driver.enter(rows[i], _WAIT_DEPOT, np.array(p))
-        self._fleet = fleet
-        self._rows = rows.copy()
-        actions, rows = self.driver.act(obs, state[:, _N_FLEET:])
+            self.driver.enter(rows[i], _WAIT_DEPOT, p, self._wait_spot(i, p))
+        poses = np.zeros((self.K, 3))
+        plans: list[tuple[Any, ...]] = []
+        for i in range(self.K):  # every boat's mode step first, then the right of way
+            poses[i] = self.driver.pose(obs[i], rows[i])
+            rows[i, _PSI] = poses[i, 2]
+            plans.append(self._mode_step(i, obs[i], rows[i], poses[i]))
+        self._arbitrate(poses, plans)
+        self._plans = plans
+        actions, rows = self.driver.act(obs, rows)
         state[:, _N_FLEET:] = rows
         actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
         live = self.env.agents
