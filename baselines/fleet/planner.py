@@ -508,6 +508,11 @@ class FleetPlanner(RightOfWay):
             self._assign(fleet)
         rows = state[:, _N_FLEET:]
         self._fleet, self._rows, self._res = fleet, rows, fleet[:, _RES]
+        for i in np.flatnonzero(~self.core.alive & (fleet[:, _BLOCK] >= 0)):
+            turn = fleet[i, _TURN]  # a boat lost at the wall: its slot goes to the next turn
+            if self.core.filled[self._slot_for(int(turn))] < 0:
+                fleet[i, _BLOCK] = fleet[i, _TURN] = -1.0
+                fleet[fleet[:, _TURN] > turn, _TURN] -= 1.0
         for i in np.flatnonzero(rows[:, _READY] == 0.0):  # a fresh row waits for the depot
             p = np.array(self.driver.pose(obs[i], rows[i]))
             rows[i, _READY], rows[i, _PSI] = 1.0, p[2]

@@ -112,9 +112,16 @@ class RightOfWay:
 
     def _blockers(self, i: int, mine: np.ndarray, here: list[np.ndarray],
                   others: dict[int, np.ndarray], obstacles: np.ndarray) -> list[int]:  # fmt: skip
-        """The boats (``-1`` for the free blocks) whose claims ``mine`` (boat ``i``'s swept
-        discs) comes within the margin of, where it does not keep a gap already smaller."""
+        """The boats (``-1`` for the free blocks, the structure and the wall) whose claims
+        ``mine`` (boat ``i``'s swept discs) comes within the margin of, where it does not keep a
+        gap already smaller."""
         out = []
+
+        def wall(discs: np.ndarray) -> float:
+            return float((self.pool_half - np.abs(discs[:, :2]) - discs[:, 2:3]).min())
+
+        if wall(mine) < min(0.0, wall(here[i]) - 1e-3):  # (the discs are conservative)
+            out.append(-1)
         if len(obstacles):
             now = traffic.clearance(here[i], obstacles)
             if traffic.clearance(mine, obstacles) < min(self.block_margin, now - 1e-3):
@@ -237,18 +244,14 @@ class RightOfWay:
                                   for g in self._evade_goals(i, poses[i], wanted)]  # fmt: skip
                     # a way round what blocks it: toward the open middle of the pool
                     base = math.atan2(-poses[i, 1], -poses[i, 0])
-                    for turn in (
-                        0.0,
-                        0.25 * math.pi,
-                        -0.25 * math.pi,
-                        0.5 * math.pi,
-                        -0.5 * math.pi,
-                    ):
-                        a = base + turn
+                    lim = self.pool_half - self._reach(i) - 0.05
+                    for turn in (0.0, 0.25, -0.25, 0.5, -0.5):
+                        a = base + turn * math.pi
                         way = poses[i, :2] + 2.0 * self.evade_m * np.array(
                             [math.cos(a), math.sin(a)]
                         )
-                        tries.append((np.r_[way, poses[i, 2]], d.cruise, 1.0))
+                        if (np.abs(way) <= lim).all():  # never toward the wall
+                            tries.append((np.r_[way, poses[i, 2]], d.cruise, 1.0))
             blockers: list[int] = []
             for g, v, side in tries:
                 end = self._segment(poses[i], g, v)
