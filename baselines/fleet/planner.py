@@ -344,7 +344,7 @@ class FleetPlanner(RightOfWay):
     def _mode_step(self, i: int, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> Any:
         d, c, fleet = self.driver, self.core, self._fleet
         ix, l = d.ix, float(o[d.ix["l"]])
-        if o[-2] < 0.5:  # not a live agent: nothing to do
+        if o[-2] < 0.5 or not c.alive[i]:  # not a live agent (or boat): nothing to do
             return None, 0.0, False, l
         mode, t = int(row[_MODE]), row[_TIMER] * d.dt
         nu = o[d.i_nu]

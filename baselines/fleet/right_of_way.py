@@ -110,6 +110,27 @@ class RightOfWay:
         best = ok[np.argmin(np.hypot(*(ok - target).T))]
         return np.r_[best, p[2]]
 
+    def _detours(
+        self, i: int, p: np.ndarray, goal: np.ndarray, by: list[int], speed: float
+    ) -> list:
+        """Waypoints round each boat in ``by`` (one that stays put: lost at the wall, or touching
+        a face): beside it, either side of the leg to ``goal``, clear by ``safety_m``, inside
+        the pool; as steps aside (``(goal, speed, 1.0)``)."""
+        d = goal[:2] - p[:2]
+        if math.hypot(*d) < 1e-6:
+            return []
+        along = d / math.hypot(*d)
+        side = np.array([-along[1], along[0]])
+        lim = self.pool_half - self._reach(i) - 0.05
+        out = []
+        for k in by:
+            gap = self._reach(i) + self._reach(k) + self.safety + 0.1
+            for sign in (1.0, -1.0):
+                way = self.core.q[:2, k] + sign * gap * side
+                if (np.abs(way) <= lim).all():
+                    out.append((np.r_[way, p[2]], speed, 1.0))
+        return out
+
     def _blockers(self, i: int, mine: np.ndarray, here: list[np.ndarray],
                   others: dict[int, np.ndarray], obstacles: np.ndarray) -> list[int]:  # fmt: skip
         """The boats (``-1`` for the free blocks, the structure and the wall) whose claims
@@ -238,6 +259,7 @@ class RightOfWay:
                         spot = self._wait_spot(i, poses[i], wanted)
                         tries.insert(0, (spot, d.cruise, -1.0))
                 elif stuck[i] * d.dt > self.stuck_s:
+                    tries += self._detours(i, poses[i], goal, self._stuck_by.get(i, []), d.cruise)
                     if self._stuck_by.get(i):
                         wanted = np.concatenate([claims[k] for k in self._stuck_by[i]])
                         tries += [(g, d.cruise, 1.0)

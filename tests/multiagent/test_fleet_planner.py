@@ -106,3 +106,17 @@ def test_bad_input_is_a_clear_error():
         planner.act({"boat_0": np.zeros(3)})
     with pytest.raises(ValueError, match="dict"):
         planner.act(np.zeros((2, 10)))
+
+
+def test_a_boat_lost_at_the_wall_hands_its_block_and_slot_on():
+    env = construction_v0.parallel_env(n_boats=2, n_blocks=2, layout="bridge")
+    obs, _ = env.reset(seed=0)
+    planner = FleetPlanner(env)
+    obs, *_ = env.step(planner.act(obs))
+    assert planner._state[:, 1].tolist() == [0, 1]  # boat_1 has the second turn: slot 1
+    env.core.alive[1] = False  # as if boat_1 had touched the wall: a passive obstacle from now
+    while env.agents and env.core.t.max() < 400.0:
+        obs, *_ = env.step(planner.act(obs))
+    assert planner._state[1, :2].tolist() == [-1, -1]  # its block and its turn handed on
+    assert env.core.success  # boat_0 fetched both blocks
+    assert env.core.carried[1] == -1 and sorted(env.core.filled.tolist()) == [0, 1]
