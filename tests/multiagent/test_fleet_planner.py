@@ -120,3 +120,15 @@ def test_a_boat_lost_at_the_wall_hands_its_block_and_slot_on():
     assert planner._state[1, :2].tolist() == [-1, -1]  # its block and its turn handed on
     assert env.core.success  # boat_0 fetched both blocks
     assert env.core.carried[1] == -1 and sorted(env.core.filled.tolist()) == [0, 1]
+
+
+def test_the_nmpc_below_the_fleet_planner_builds_too():
+    pytest.importorskip("casadi")
+    env = construction_v0.parallel_env(n_boats=2, n_blocks=2, layout="bridge")
+    obs, _ = env.reset(seed=0)
+    planner = FleetPlanner(env, controller="nmpc")
+    touched = 0
+    while env.agents:
+        obs, *_ = env.step(planner.act(obs))
+        touched += int(env.core.boat_touched[:2].any())
+    assert env.core.success and touched == 0
