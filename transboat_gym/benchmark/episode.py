@@ -167,6 +167,21 @@ def _run(spec: EpisodeSpec) -> dict[str, Any]:
         trace["pitch_deg"] = _round(np.degrees(att_a[keep, 1]), 4)
     if blocks:
         trace["blocks_placed"] = np.asarray(blocks)[keep].astype(int).tolist()
+    return record(spec, len(t_a), bool(terminated), rec, t_wall, trace)
+
+
+def record(
+    spec: Any,
+    steps: int,
+    terminated: bool,
+    metrics: dict[str, float],
+    t_wall: float,
+    trace: dict[str, Any],
+    **fields: Any,
+) -> dict[str, Any]:
+    """One line of ``episodes.jsonl``: the spec's identity (then ``fields``, e.g. a fleet's
+    ``boats`` and ``layout``), the metrics (non-finite as ``None``), the wall time since
+    ``t_wall`` (``time.perf_counter``) and the trace."""
     return {
         "id": spec.id,
         "config": spec.config,
@@ -177,9 +192,10 @@ def _run(spec: EpisodeSpec) -> dict[str, Any]:
         "form": spec.form,
         "sea": spec.sea,
         "seed": spec.seed,
-        "steps": len(t_a),
-        "terminated": bool(terminated),
-        "metrics": {k: _nan_to_none(v) for k, v in rec.items()},
+        **fields,
+        "steps": steps,
+        "terminated": terminated,
+        "metrics": {k: _nan_to_none(v) for k, v in metrics.items()},
         "wall_s": round(time.perf_counter() - t_wall, 3),
         "trace": trace,
     }

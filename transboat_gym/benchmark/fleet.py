@@ -18,12 +18,13 @@ boat-boat collision over 20 seeded episodes), reported, never forced.
 
 from __future__ import annotations
 
-import importlib
 import math
 import time
 from typing import Any
 
 import numpy as np
+
+from .registry import _class_of
 
 __all__ = [
     "LAYOUTS",
@@ -114,18 +115,6 @@ def _is_class_ref(name: str) -> bool:
     return bool(sep and mod and cls)
 
 
-def _class_of(name: str) -> Any:
-    mod_name, _, cls_name = name.partition(":")
-    try:
-        mod = importlib.import_module(mod_name)
-    except ImportError as exc:
-        raise ValueError(f"policy {name!r}: cannot import module {mod_name!r}: {exc}") from None
-    cls = getattr(mod, cls_name, None)
-    if cls is None:
-        raise ValueError(f"policy {name!r}: module {mod_name!r} has no attribute {cls_name!r}")
-    return cls
-
-
 # ---------------------------------------------------------------------- env and policies
 def make_env(spec: Any) -> Any:
     """The spec's ``construction_v0.parallel_env`` (``ValueError`` if pettingzoo is missing)."""
@@ -202,7 +191,7 @@ def contact_onsets(contact: Any) -> int:
 
 def run_fleet_episode(spec: Any) -> dict[str, Any]:
     """The record of fleet episode ``spec`` (as :func:`.episode.run_episode`'s)."""
-    from .episode import _round, _thin
+    from .episode import _round, _thin, record
 
     t_wall = time.perf_counter()
     env = make_env(spec)
@@ -241,24 +230,7 @@ def run_fleet_episode(spec: Any) -> dict[str, Any]:
         "energy_j": _round(np.asarray(energy)[keep], 3),
         "boats_in_contact": contact_a.sum(axis=1)[keep].astype(int).tolist(),
     }
-    return {
-        "id": spec.id,
-        "config": spec.config,
-        "suite": spec.suite,
-        "task": spec.task,
-        "env": spec.env_id,
-        "policy": spec.policy,
-        "form": spec.form,
-        "sea": spec.sea,
-        "seed": spec.seed,
-        "boats": spec.boats,
-        "layout": spec.layout,
-        "steps": len(t_a),
-        "terminated": ok,
-        "metrics": {k: (v if math.isfinite(v) else None) for k, v in rec.items()},
-        "wall_s": round(time.perf_counter() - t_wall, 3),
-        "trace": trace,
-    }
+    return record(spec, len(t_a), ok, rec, t_wall, trace, boats=spec.boats, layout=spec.layout)
 
 
 # ---------------------------------------------------------------------- scaling and target
