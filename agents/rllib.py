@@ -86,7 +86,17 @@ def rllib_config(
     cfg_class = _import_config(algo)
     name = "transboat-" + env_id.replace("/", "-")
     register_env(name, _env_creator(env_id))
-    config = (
+    config = _base_config(
+        cfg_class, name, env_kwargs, num_env_runners, num_envs_per_env_runner, seed
+    )
+    if algo.lower() == "ppo":
+        config = _ppo_training(config, train_batch_size)
+    return config
+
+
+def _base_config(cfg_class, name, env_kwargs, num_env_runners, num_envs_per_env_runner, seed):
+    """``cfg_class()`` on the registered env ``name`` (torch, the env runners, the seed)."""
+    return (
         cfg_class()
         .environment(name, env_config=dict(env_kwargs or {}))
         .framework("torch")
@@ -96,15 +106,45 @@ def rllib_config(
         )
         .debugging(seed=int(seed))
     )
-    if algo.lower() == "ppo":
-        config = config.training(
-            train_batch_size_per_learner=int(train_batch_size),
-            minibatch_size=min(512, int(train_batch_size)),
-            num_epochs=5,
-            lr=3e-4,
-            gamma=0.98,
-        )
-    return config
+
+
+def _ppo_training(config, train_batch_size: int):
+    """Our PPO settings (the single-boat and the fleet runs share them)."""
+    batch = int(train_batch_size)
+    return config.training(
+        train_batch_size_per_learner=batch,
+        minibatch_size=min(512, batch),
+        num_epochs=5,
+        lr=3e-4,
+        gamma=0.98,
+    )
+
+
+def _train(algorithm, ckpt: Path, iterations, timesteps, entry) -> tuple[list, int, float]:
+    """Train until ``iterations`` (or ``timesteps`` env steps; one iteration if neither), save
+    atomically into ``ckpt``, stop the algorithm (also on an error). ``entry(result, i, steps,
+    elapsed_s, iterations)`` gives each iteration's history row. Returns the history, the env
+    steps and the wall time [s]."""
+    if iterations is None and timesteps is None:
+        iterations = 1
+    start = time.perf_counter()
+    history: list[dict[str, Any]] = []
+    steps = i = 0
+    try:
+        while True:
+            result = algorithm.train()
+            i += 1
+            steps = int(_lookup(result, "num_env_steps_sampled_lifetime") or 0)
+            history.append(entry(result, i, steps, time.perf_counter() - start, iterations))
+            if iterations is not None and i >= iterations:
+                break
+            if timesteps is not None and steps >= timesteps:
+                break
+        wall = time.perf_counter() - start
+        _save_atomic(algorithm, ckpt)
+    finally:
+        algorithm.stop()
+    return history, steps, wall
 
 
 def train_rllib(
@@ -135,25 +175,12 @@ def train_rllib(
     algorithm = _build(config)
     ckpt = run / "rllib"
     _restore_if_present(algorithm, ckpt)
-    if iterations is None and timesteps is None:
-        iterations = 1
-    start = time.perf_counter()
-    history = []
-    steps = 0
-    i = 0
-    while True:
-        result = algorithm.train()
-        i += 1
-        steps = int(_lookup(result, "num_env_steps_sampled_lifetime") or 0)
+
+    def entry(result, i, steps, elapsed, total):
         ret = _lookup(result, "episode_return_mean")
-        history.append({"iteration": i, "env_steps": steps, "episode_return_mean": ret})
-        if iterations is not None and i >= iterations:
-            break
-        if timesteps is not None and steps >= timesteps:
-            break
-    wall = time.perf_counter() - start
-    _save_atomic(algorithm, ckpt)
-    algorithm.stop()
+        return {"iteration": i, "env_steps": steps, "episode_return_mean": ret}
+
+    history, steps, wall = _train(algorithm, ckpt, iterations, timesteps, entry)
     summary = {
         "run": str(run),
         "engine": "rllib",
@@ -266,27 +293,14 @@ def rllib_fleet_config(
     cfg_class = _import_config(_check_fleet_algo(algo))
     name = _fleet_env_name(env)
     register_env(name, _fleet_env_creator(env))
-    batch = int(train_batch_size)
     modules = MultiRLModuleSpec(rl_module_specs={SHARED_POLICY: RLModuleSpec()})
-    return (
-        cfg_class()
-        .environment(name, env_config=dict(env_kwargs or {}))
-        .framework("torch")
-        .env_runners(
-            num_env_runners=int(num_env_runners),
-            num_envs_per_env_runner=int(num_envs_per_env_runner),
-        )
-        .multi_agent(policies={SHARED_POLICY}, policy_mapping_fn=shared_policy_mapping)
-        .rl_module(rl_module_spec=modules)
-        .training(
-            train_batch_size_per_learner=batch,
-            minibatch_size=min(512, batch),
-            num_epochs=5,
-            lr=3e-4,
-            gamma=0.98,
-        )
-        .debugging(seed=int(seed))
+    config = _base_config(
+        cfg_class, name, env_kwargs, num_env_runners, num_envs_per_env_runner, seed
     )
+    config = config.multi_agent(
+        policies={SHARED_POLICY}, policy_mapping_fn=shared_policy_mapping
+    ).rl_module(rl_module_spec=modules)
+    return _ppo_training(config, train_batch_size)
 
 
 def train_rllib_fleet(
@@ -335,44 +349,29 @@ def train_rllib_fleet(
     algorithm = _build(config)
     ckpt = run / "rllib"
     resumed = _restore_if_present(algorithm, ckpt)
-    if iterations is None and timesteps is None:
-        iterations = 1
-    start = time.perf_counter()
-    history = []
-    steps = agent_steps = 0
-    i = 0
-    try:
-        while True:
-            result = algorithm.train()
-            i += 1
-            steps = int(_lookup(result, "num_env_steps_sampled_lifetime") or 0)
-            agent_steps = _agent_steps(_lookup(result, "num_agent_steps_sampled_lifetime"))
-            ret = _lookup(result, "episode_return_mean")
-            module_ret = _lookup(result, "module_episode_returns_mean") or {}
-            history.append({
-                "iteration": i, "env_steps": steps, "agent_steps": agent_steps,
-                "episode_return_mean": _float(ret),
-                "shared_return_mean": _float(module_ret.get(SHARED_POLICY)),
-                "episode_len_mean": _float(_lookup(result, "episode_len_mean")),
-            })  # fmt: skip
-            if progress:
-                total = f"/{iterations}" if iterations is not None else ""
-                ret_s = "n/a" if ret is None else f"{float(ret):.2f}"
-                print(
-                    f"[rllib {env} {algo}] iteration {i}{total}  env steps {steps}"
-                    f"  agent steps {agent_steps}  episode return {ret_s}"
-                    f"  {time.perf_counter() - start:.1f} s",
-                    file=sys.stderr,
-                    flush=True,
-                )
-            if iterations is not None and i >= iterations:
-                break
-            if timesteps is not None and steps >= timesteps:
-                break
-        wall = time.perf_counter() - start
-        _save_atomic(algorithm, ckpt)
-    finally:
-        algorithm.stop()
+
+    def entry(result, i, steps, elapsed, total):
+        agent_steps = _agent_steps(_lookup(result, "num_agent_steps_sampled_lifetime"))
+        ret = _lookup(result, "episode_return_mean")
+        module_ret = _lookup(result, "module_episode_returns_mean") or {}
+        if progress:
+            of = f"/{total}" if total is not None else ""
+            ret_s = "n/a" if ret is None else f"{float(ret):.2f}"
+            print(
+                f"[rllib {env} {algo}] iteration {i}{of}  env steps {steps}"
+                f"  agent steps {agent_steps}  episode return {ret_s}  {elapsed:.1f} s",
+                file=sys.stderr,
+                flush=True,
+            )
+        return {
+            "iteration": i, "env_steps": steps, "agent_steps": agent_steps,
+            "episode_return_mean": _float(ret),
+            "shared_return_mean": _float(module_ret.get(SHARED_POLICY)),
+            "episode_len_mean": _float(_lookup(result, "episode_len_mean")),
+        }  # fmt: skip
+
+    history, steps, wall = _train(algorithm, ckpt, iterations, timesteps, entry)
+    agent_steps = history[-1]["agent_steps"]
     summary = {
         "run": str(run),
         "engine": "rllib",

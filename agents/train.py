@@ -543,31 +543,20 @@ def main(argv: list[str] | None = None) -> int:
     try:
         from .rllib import is_fleet_env
 
-        if is_fleet_env(args.env) and args.engine == "rllib":
-            from .rllib import train_rllib_fleet
-
-            result = train_rllib_fleet(
-                args.env,
-                args.algo,
-                seed=args.seed,
-                out=args.out,
-                name=args.name,
-                env_kwargs=parse_overrides(args.env_kwargs, "--env-kwargs"),
-                num_env_runners=args.num_env_runners,
-                iterations=args.iterations,
-                timesteps=args.timesteps,
-                progress=not args.no_progress,
-            )
-        elif is_fleet_env(args.env):
+        fleet = is_fleet_env(args.env)
+        if fleet and args.engine != "rllib":
             raise ValueError(
                 f"{args.env} is a PettingZoo fleet env: train it with --engine rllib --algo ppo "
                 "(one shared policy), or with SB3 through SuperSuit's vector env "
                 "(docs/design/multiagent.md, Training)"
             )
-        elif args.engine == "rllib":
-            from .rllib import train_rllib
+        if args.engine == "rllib":
+            from . import rllib
 
-            result = train_rllib(
+            trainer, extra = rllib.train_rllib, {}
+            if fleet:
+                trainer, extra = rllib.train_rllib_fleet, {"progress": not args.no_progress}
+            result = trainer(
                 args.env,
                 args.algo,
                 seed=args.seed,
@@ -577,6 +566,7 @@ def main(argv: list[str] | None = None) -> int:
                 num_env_runners=args.num_env_runners,
                 iterations=args.iterations,
                 timesteps=args.timesteps,
+                **extra,
             )
         else:
             result = train(
