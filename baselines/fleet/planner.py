@@ -33,9 +33,9 @@ from the :class:`~transboat_gym.multiagent.core.ConstructionCore` that the env h
 construction observation describes the *nearest* free block, not the one assigned to the boat.
 Velocities, ``l``, carrying and docked come from each agent's observation.
 
-Memory, ``state (K, 15 + W)``: per boat its block (``-1``: none), its turn, the finish order,
-its reservation (11 columns) and the steps it has held, then the planner's row
-(``STATE_COLUMNS``; ``W`` columns).
+Memory, ``state (K, 16 + W)``: per boat its block (``-1``: none), its turn, the finish order,
+its reservation (11 columns), the steps it has held and the boats that blocked it, then the
+planner's row (``STATE_COLUMNS``; ``W`` columns).
 
 Measured (``docs/design/multiagent.md``): with the default ``max_working=2`` 1, 2 and 4 boats
 build the 6-block bridge and the 2 x 3 platform on every one of 20 seeds without a boat-boat
@@ -64,6 +64,7 @@ from .state import (
     _READY,
     _RES,
     _STUCK,
+    _STUCK_BY,
     _TIMER,
     _TURN,
     _TURN_OUT,
@@ -198,7 +199,6 @@ class FleetPlanner(RightOfWay):
         self.stop_s, self.stuck_s, self.wait_clearance = 1.0, 5.0, 0.2
         self.structure_keep_m = 0.5
         self.segment_s, self.renew_s, self.aside_s = 3.0, 1.5, 6.0
-        self._stuck_by: dict[int, list[int]] = {}
         self.state_width = _N_FLEET + self.driver.state_width
         self._state: np.ndarray | None = None
         self._grants: dict[str, int] = {}
@@ -207,7 +207,7 @@ class FleetPlanner(RightOfWay):
     def initial_state(self) -> np.ndarray:
         s = np.zeros((self.K, self.state_width))
         s[:, _BLOCK], s[:, _TURN], s[:, _DONE] = -1.0, -1.0, -1.0
-        s[:, _RES], s[:, _STUCK] = np.nan, 0.0
+        s[:, _RES], s[:, _STUCK], s[:, _STUCK_BY] = np.nan, 0.0, 0.0
         return s
 
     def reset(self) -> None:

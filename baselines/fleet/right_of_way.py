@@ -16,7 +16,17 @@ import numpy as np
 
 from .. import traffic
 from ..planners import _wrap
-from .state import _BLOCK, _GOAL, _MODE, _PARKED, _READY, _STUCK, _WAIT_DEPOT, _same
+from .state import (
+    _BLOCK,
+    _GOAL,
+    _MODE,
+    _PARKED,
+    _READY,
+    _STUCK,
+    _STUCK_BY,
+    _WAIT_DEPOT,
+    _same,
+)
 
 __all__ = ["RightOfWay"]
 
@@ -259,9 +269,11 @@ class RightOfWay:
                         spot = self._wait_spot(i, poses[i], wanted)
                         tries.insert(0, (spot, d.cruise, -1.0))
                 elif stuck[i] * d.dt > self.stuck_s:
-                    tries += self._detours(i, poses[i], goal, self._stuck_by.get(i, []), d.cruise)
-                    if self._stuck_by.get(i):
-                        wanted = np.concatenate([claims[k] for k in self._stuck_by[i]])
+                    mask = int(self._fleet[i, _STUCK_BY])
+                    by = [k for k in range(K) if mask >> k & 1]
+                    tries += self._detours(i, poses[i], goal, by, d.cruise)
+                    if by:
+                        wanted = np.concatenate([claims[k] for k in by])
                         tries += [(g, d.cruise, 1.0)
                                   for g in self._evade_goals(i, poses[i], wanted)]  # fmt: skip
                     # a way round what blocks it: toward the open middle of the pool
@@ -296,7 +308,7 @@ class RightOfWay:
                 if np.isnan(res[i, 8]):
                     res[i, 8:11] = poses[i]  # the latched holding pose
                 stuck[i] += 1.0
-                self._stuck_by[i] = [k for k in blockers if k >= 0]
+                self._fleet[i, _STUCK_BY] = sum(1 << k for k in set(blockers) if k >= 0)
                 claims[i] = stop[i]
                 plans[i] = (res[i, 8:11].copy(), d.cruise, magnet, l_cmd)
                 # the lower-priority boats standing in the way step off the whole leg

@@ -11,7 +11,9 @@ from ..planners import _wrap
 #: per boat: its block, turn, finish order, reservation (the goal it is for, the segment end,
 # the speed, steps into a step aside (0: not one), then the latched holding pose), and steps held
 _BLOCK, _TURN, _DONE, _RES, _STUCK = 0, 1, 2, slice(3, 14), 14
-_N_FLEET = 15
+#: the boats that blocked it the last step it held, as a bit mask (bit k: boat k)
+_STUCK_BY = 15
+_N_FLEET = 16
 _MODE, _TIMER, _PSI, _READY, _GOAL, _ATT = 0, 7, 8, 9, 10, 13
 # modes 0-7 as BridgePlanner's; the fleet's own:
 _WAIT_DEPOT, _WAIT_HEAD, _EXIT, _PARKED, _TURN_OUT = 8, 9, 10, 11, 12
