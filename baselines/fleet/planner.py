@@ -61,6 +61,7 @@ from .state import (
     _N_FLEET,
     _PARKED,
     _PSI,
+    _RANK,
     _READY,
     _RES,
     _STUCK,
@@ -325,22 +326,10 @@ class FleetPlanner(RightOfWay):
         turn = int(self._fleet[k, _TURN])
         if self._fleet[k, _BLOCK] < 0 or mode == _PARKED or turn < 0:
             return (4, 0, k)
-        rank = {
-            4: 0,
-            5: 0,
-            6: 0,
-            7: 0,
-            _EXIT: 0,
-            2: 1,
-            3: 1,
-            _TURN_OUT: 1,
-            _WAIT_HEAD: 1,
-            0: 2,
-            1: 2,
-        }.get(mode, 3)
+        rank = _RANK.get(mode, 3)
         return (rank, turn, k)
 
-    # ------------------------------------------------------------------ right of way
+    # ------------------------------------------------------------------ modes
     def _mode_step(self, i: int, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> Any:
         d, c, fleet = self.driver, self.core, self._fleet
         ix, l = d.ix, float(o[d.ix["l"]])

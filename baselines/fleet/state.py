@@ -18,6 +18,8 @@ _MODE, _TIMER, _PSI, _READY, _GOAL, _ATT = 0, 7, 8, 9, 10, 13
 # modes 0-7 as BridgePlanner's; the fleet's own:
 _WAIT_DEPOT, _WAIT_HEAD, _EXIT, _PARKED, _TURN_OUT = 8, 9, 10, 11, 12
 _DEPOT_MODES = (0, 1, 2, 3, 12)
+#: a mode's right-of-way rank (lower first): at the structure, carrying, picking up; waiting: 3
+_RANK = {4: 0, 5: 0, 6: 0, 7: 0, _EXIT: 0, 2: 1, 3: 1, _TURN_OUT: 1, _WAIT_HEAD: 1, 0: 2, 1: 2}
 
 
 def _same(a: np.ndarray, b: np.ndarray, tol_m: float = 0.05, tol_rad: float = 0.1) -> bool:
