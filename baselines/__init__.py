@@ -19,20 +19,21 @@ from typing import Any
 from .fleet import FleetPlanner
 from .pid import PID, PIDGains, Saturation, TableReading
 from .planners import BridgePlanner, DockingPlanner
-from .policy import BatchController, Policy, env_slots
+from .policy import BatchController, ControllerObservation, Policy, controller_spec
 
 __all__ = [
     "NMPC",
     "PID",
     "BatchController",
     "BridgePlanner",
+    "ControllerObservation",
     "DockingPlanner",
     "FleetPlanner",
     "PIDGains",
     "Policy",
     "Saturation",
     "TableReading",
-    "env_slots",
+    "controller_spec",
 ]
 
 

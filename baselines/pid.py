@@ -41,7 +41,7 @@ import numpy as np
 from transboat_gym.dynamics.allocation import allocate, body_forces
 from transboat_gym.tasks.tracking import TRACKING_OBS
 
-from .policy import BatchController, check_options, forces_to_actions, tracking_slots
+from .policy import BatchController, check_options, controller_spec, forces_to_actions
 
 __all__ = [
     "CONTRACTED_GAINS",
@@ -227,8 +227,9 @@ class PID(BatchController):
     """Three body-frame PIDs (surge, sway, yaw) with Table III's gains, as an SB3 policy.
 
     Args:
-        env: a ``TransBoat/Tracking-v0`` env, its native vector env or an SB3 ``VecEnv`` over
-            them; the boat's parameters, ``dt``, form and thruster limits are read from it.
+        env: a ``TransBoat/Tracking-v0`` env, its vector env (native, sync or async) or an SB3
+            ``VecEnv`` over them; the boat's parameters, ``dt``, form and thruster limits are
+            read from its ``boat_spec``.
         gains: a :class:`PIDGains` (used at every ``l``) or ``None`` for Table III by form.
         table_reading: how Table III's ``K_I``, ``K_D`` are read, ``"standard"`` (default:
             ``T_i``, ``T_d``) or ``"parallel"`` (gains), see :class:`TableReading`.
@@ -238,22 +239,20 @@ class PID(BatchController):
         expansion_m: in the free form, the expansion to command [m] (default: hold the
             observed one).
 
-    ``predict`` takes the tracking observation and returns normalised actions; memory is the
-    integral ``state (N, 3)``.
+    ``predict`` takes the tracking observation (or the controller observation, of which it reads
+    ``task``) and returns normalised actions; memory is the integral ``state (N, 3)``.
     """
 
     def __init__(self, env: Any, **options: Any) -> None:
         check_options(options, _OPTIONS, "PID")
-        slots = tracking_slots(env, "PID")
-        core = slots[0][0]
-        self.params = core.params
-        self.dt = float(core.dt)
-        self.form = core.form
-        self.f_pos = np.array(core.f_pos, dtype=np.float64)
-        self.f_neg = np.array(core.f_neg, dtype=np.float64)
-        self.n_act = int(core.n_act)
-        self.n_obs = len(TRACKING_OBS) + self.n_act
-        self.n_envs = len(slots)
+        spec, self.n_envs = controller_spec(env, "tracking", "PID")
+        self.params = spec.params
+        self.dt = float(spec.dt)
+        self.form = spec.form
+        self.f_pos = np.array(spec.f_pos, dtype=np.float64)
+        self.f_neg = np.array(spec.f_neg, dtype=np.float64)
+        self.n_act = spec.n_act
+        self.n_obs = spec.n_obs
 
         gains = options.get("gains")
         if gains is not None and not isinstance(gains, PIDGains):

@@ -34,12 +34,14 @@ from typing import Any
 
 import numpy as np
 
+from transboat_gym.envs.spec import BoatSpec
+
 from .pid import pid_law, table_gains
 from .policy import (
     BatchController,
     actions_to_forces,
     check_options,
-    env_slots,
+    controller_spec,
     forces_to_actions,
 )
 
@@ -75,9 +77,12 @@ def _rot(psi: float, x: float, y: float) -> tuple[float, float]:
 
 
 class _Planner(BatchController):
-    """Pose estimate -> mode -> goal -> moving setpoint -> NMPC or body-frame PID."""
+    """Pose estimate -> mode -> goal -> moving setpoint -> NMPC or body-frame PID.
 
-    core_type: type
+    ``env`` is the env (its ``boat_spec`` is read) or, for a planner inside another planner,
+    the :class:`~transboat_gym.envs.spec.BoatSpec` itself."""
+
+    task: str
     task_name: str
     _OPTIONS: tuple[str, ...] = ("cruise_speed_mps", "approach_speed_mps", "turn_rate_rps")
 
@@ -91,30 +96,22 @@ class _Planner(BatchController):
                 f"unknown controller {controller!r}; valid ones are: "
                 f"{', '.join(c.value for c in Controller)}"
             ) from None
-        slots = env_slots(env)
-        core = slots[0][0]
-        if not isinstance(core, self.core_type):
-            raise ValueError(
-                f"{name} plans the {self.task_name} task; got an env over a {type(core).__name__}"
-            )
-        for other, _ in slots:
-            if other is not core and (
-                not isinstance(other, self.core_type)
-                or other.dt != core.dt
-                or other.params is not core.params
-                or other.form != core.form
-                or other.n_act != core.n_act
-            ):
-                raise ValueError(f"every env {name} drives must share dt, params, form and actions")
-        self.core = core
-        self.params = core.params
-        self.dt = float(core.dt)
-        self.free = bool(core.form.free)
-        self.f_pos = np.array(core.f_pos, dtype=np.float64)
-        self.f_neg = np.array(core.f_neg, dtype=np.float64)
-        self.n_act = int(core.n_act)
-        self.n_obs = int(core.n_obs)
-        self.L0 = float(core.L0)
+        if isinstance(env, BoatSpec):
+            spec = env
+        else:
+            try:
+                spec, _ = controller_spec(env, self.task, name)
+            except ValueError as exc:
+                raise ValueError(f"{name} plans the {self.task_name} task: {exc}") from None
+        self.spec = spec
+        self.params = spec.params
+        self.dt = float(spec.dt)
+        self.free = bool(spec.form.free)
+        self.f_pos = np.array(spec.f_pos, dtype=np.float64)
+        self.f_neg = np.array(spec.f_neg, dtype=np.float64)
+        self.n_act = spec.n_act
+        self.n_obs = spec.n_obs
+        self.L0 = float(spec.lever_arm0_m)
         self.cruise = float(options.get("cruise_speed_mps", 0.3))
         self.approach = float(options.get("approach_speed_mps", 0.05))
         self.turn_rate = float(options.get("turn_rate_rps", 0.5))
@@ -296,19 +293,18 @@ class DockingPlanner(_Planner):
             0.05 m/s, 0.5 rad/s).
     """
 
+    task = "docking"
     task_name = "docking (TransBoat/Docking-v0)"
 
     def __init__(self, env: Any, controller: Any = None, **options: Any) -> None:
-        from transboat_gym.envs.docking import DockingCore
         from transboat_gym.tasks.docking import DOCKING_OBS
 
-        self.core_type = DockingCore
         super().__init__(env, controller, **options)
         ix = {k: j for j, k in enumerate(DOCKING_OBS)}
         self.ix = ix
         self.i_nu = [ix["u"], ix["v"], ix["r"]]
         self.i_l = ix["l"]
-        d = self.core.docking
+        d = self.spec.geometry["docking"]
         self.face = np.array([d.dock_x_m, d.dock_y_m])
         self.normal = np.array([math.cos(d.dock_heading_rad), math.sin(d.dock_heading_rad)])
         self.psi_dock = float(_wrap(d.dock_heading_rad + math.pi))
@@ -380,21 +376,21 @@ class BridgePlanner(_Planner):
     Args: as :class:`DockingPlanner`, for a ``TransBoat/Bridge-v0`` env.
     """
 
+    task = "bridge"
     task_name = "bridge-building (TransBoat/Bridge-v0)"
 
     def __init__(self, env: Any, controller: Any = None, **options: Any) -> None:
-        from transboat_gym.envs.bridge import BridgeCore
         from transboat_gym.tasks.bridge import BRIDGE_OBS
 
-        self.core_type = BridgeCore
         super().__init__(env, controller, **options)
         ix = {k: j for j, k in enumerate(BRIDGE_OBS)}
         self.ix = ix
         self.i_nu = [ix["u"], ix["v"], ix["r"]]
         self.i_l = ix["l"]
-        design, block = self.core.design, self.core.block
+        geometry = self.spec.geometry
+        design, block, docking = geometry["design"], geometry["block"], geometry["docking"]
         self.n_blocks = design.n_blocks
-        self.slots = np.array(self.core.slots)
+        self.slots = np.array(geometry["slots"])
         self.pick = np.array([design.pickup_x_m, design.pickup_y_m])
         self.pick_psi = float(design.pickup_heading_rad)
         self.half_w = block.width_m / 2
@@ -402,8 +398,8 @@ class BridgePlanner(_Planner):
         self.pick_normal = pn
         self.pick_face = self.pick + self.half_w * pn
         self.pick_heading = float(_wrap(self.pick_psi - math.pi / 2))
-        self.arm0 = self.L0 + self.core.docking.interface_offset_m
-        self.prep = self.core.docking.prep_distance_m
+        self.arm0 = self.L0 + docking.interface_offset_m
+        self.prep = docking.prep_distance_m
 
     def _k(self, o: np.ndarray) -> int:
         return min(int(np.rint(o[self.ix["placed"]] * self.n_blocks)), self.n_blocks - 1)

@@ -10,27 +10,36 @@ env, never in the object: the caller passes back what the last call returned, an
 :class:`BatchController` does the bookkeeping once (a single observation or a batch, creating
 and resetting the state, checking shapes and NaNs); a controller supplies
 :meth:`~BatchController.initial_state`, :meth:`~BatchController.reset_state` and
-:meth:`~BatchController.act`. :func:`env_slots` finds the TransBoat task core(s) behind whatever
-env a controller is given (a single env, a native vector env, an SB3 ``VecEnv``), which is where
-it reads the boat's parameters, control step, form and thruster limits.
+:meth:`~BatchController.act`.
+
+A controller sees data only: at construction the env's static description
+(:class:`~transboat_gym.envs.spec.BoatSpec`, read by :func:`controller_spec` through
+``get_wrapper_attr`` / ``get_attr``: the boat's parameters, control step, form, thruster limits,
+the task's geometry), and each step its observation. Controllers that need the measured state
+and the reference (the NMPC) take the controller observation (``obs_mode="controller"``,
+:class:`ControllerObservation`); the others take the task observation, alone or as the
+controller observation's ``task`` entry. So they run on any vector env (native, sync, async,
+SB3's ``SubprocVecEnv``), behind wrappers, and on recorded observations.
 """
 
 from __future__ import annotations
 
 import abc
 from collections.abc import Iterable, Mapping
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, ClassVar, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
+from transboat_gym.envs.spec import BoatSpec, boat_specs
+
 __all__ = [
     "BatchController",
+    "ControllerObservation",
     "Policy",
     "actions_to_forces",
     "check_options",
-    "env_slots",
+    "controller_spec",
     "forces_to_actions",
-    "tracking_slots",
 ]
 
 
@@ -58,77 +67,33 @@ def check_options(given: Mapping[str, Any], valid: Iterable[str], who: str) -> N
         )
 
 
-def _is_core(obj: Any) -> bool:
-    return all(hasattr(obj, a) for a in ("params", "dt", "f_pos", "f_neg", "form", "n", "q"))
+class ControllerObservation(NamedTuple):
+    """A batch of controller observations (``obs_mode="controller"``, ``envs.spec``), float64.
 
-
-def env_slots(env: Any) -> list[tuple[Any, int]]:
-    """``[(core, i), ...]``: the task core and index of each env, in batch order.
-
-    Accepts a TransBoat env (any Gymnasium wrappers around it), its native vector env, the SB3
-    adapter (``transboat_gym.envs.sb3.TransBoatVecEnv``), an SB3 ``DummyVecEnv`` of single envs
-    and SB3 ``VecEnvWrapper`` s around these. Raises ``ValueError`` for anything else.
+    ``task (N, O)`` the task observation; ``q (N, 6)`` the measured state [m, m, rad, m/s, m/s,
+    rad/s]; ``time_s (N,)`` [s]; ``expansion (N,)`` [m]; ``reference (N, K+1, 6)`` (tracking) or
+    ``None``.
     """
-    seen: set[int] = set()
 
-    def walk(obj: Any) -> list[tuple[Any, int]] | None:
-        if obj is None or id(obj) in seen:
-            return None
-        seen.add(id(obj))
-        core = obj.__dict__.get("core") if hasattr(obj, "__dict__") else None
-        if core is not None and _is_core(core):
-            return [(core, i) for i in range(core.n)]
-        envs = obj.__dict__.get("envs") if hasattr(obj, "__dict__") else None
-        if isinstance(envs, (list, tuple)) and envs:  # SB3 DummyVecEnv
-            out: list[tuple[Any, int]] = []
-            for e in envs:
-                sub = walk(e)
-                if sub is None:
-                    return None
-                out.extend(sub)
-            return out
-        for attr in ("unwrapped", "venv", "env"):
-            try:
-                inner = getattr(obj, attr, None)
-            except Exception:  # an attribute that raises is not the way in
-                inner = None
-            if inner is not None and inner is not obj:
-                sub = walk(inner)
-                if sub is not None:
-                    return sub
-        return None
-
-    slots = walk(env)
-    if not slots:
-        raise ValueError(
-            "expected a TransBoat env (gym.make('TransBoat/...')), its native vector env or an "
-            f"SB3 VecEnv over them, got {type(env).__name__}"
-        )
-    return slots
+    task: np.ndarray
+    q: np.ndarray
+    time_s: np.ndarray
+    expansion: np.ndarray
+    reference: np.ndarray | None
 
 
-def tracking_slots(env: Any, who: str) -> list[tuple[Any, int]]:
-    """:func:`env_slots` of a ``TransBoat/Tracking-v0`` env, whose envs must share the control
-    step, parameters, form and action layout (they are one controller's configuration)."""
-    from transboat_gym.envs.tracking import TrackingCore
-
-    slots = env_slots(env)
-    core = slots[0][0]
-    if not isinstance(core, TrackingCore):
-        raise ValueError(
-            f"the {who} baseline drives the tracking task (TransBoat/Tracking-v0); got an env "
-            f"over a {type(core).__name__}"
-        )
-    for other, _ in slots:
-        if other is not core and (
-            not isinstance(other, TrackingCore)
-            or other.dt != core.dt
-            or other.params is not core.params
-            or other.form != core.form
-            or other.n_act != core.n_act
-        ):
-            raise ValueError(f"every env the {who} drives must share dt, params, form and actions")
-    return slots
+def controller_spec(env: Any, task: str, who: str) -> tuple[BoatSpec, int]:
+    """The :class:`~transboat_gym.envs.spec.BoatSpec` ``env``'s envs share and how many envs
+    there are: a controller's configuration, read through the public ways in
+    (:func:`~transboat_gym.envs.spec.boat_specs`). ``ValueError`` where the env is not a
+    TransBoat env of ``task`` or its envs differ in ``dt``, parameters, form or layout."""
+    specs = boat_specs(env)
+    spec = specs[0]
+    if spec.task != task:
+        raise ValueError(f"the {who} drives the {task} task; got an env of the {spec.task} task")
+    if not all(other is spec or spec.same_boat(other) for other in specs[1:]):
+        raise ValueError(f"every env the {who} drives must share dt, params, form and actions")
+    return spec, len(specs)
 
 
 def forces_to_actions(f: np.ndarray, f_pos: np.ndarray, f_neg: np.ndarray) -> np.ndarray:
@@ -154,6 +119,12 @@ class BatchController(abc.ABC):
     n_obs: int
     n_act: int
     action_dtype: Any = np.float32
+    #: the observation the controller reads: ``"task"`` (the task observation, alone or as the
+    #: controller observation's ``task`` entry) or ``"controller"`` (:meth:`act` then gets a
+    #: :class:`ControllerObservation`; the env must be made with ``obs_mode="controller"``)
+    obs_mode: ClassVar[str] = "task"
+    #: the reference window a controller-observation controller needs (``K``)
+    reference_steps: int = 0
 
     # ------------------------------------------------------------------ hooks
     @abc.abstractmethod
@@ -167,6 +138,56 @@ class BatchController(abc.ABC):
     @abc.abstractmethod
     def act(self, obs: np.ndarray, state: Any) -> tuple[np.ndarray, Any]:
         """Normalised actions ``(N, n_act)`` and the new state for ``obs (N, n_obs)`` float64."""
+
+    @staticmethod
+    def _rows(value: Any, name: str, shape: tuple[int, ...]) -> tuple[np.ndarray, bool]:
+        """``value`` as float64 rows ``(N, *shape)`` (one row if it has ``shape``), finite."""
+        arr = np.asarray(value, dtype=np.float64)
+        single = arr.shape == shape
+        if single:
+            arr = arr[None]
+        if arr.ndim != len(shape) + 1 or arr.shape[1:] != shape:
+            want = f"{shape} or (N, {', '.join(map(str, shape))})"
+            raise ValueError(f"{name} must have shape {want}, got {np.shape(value)}")
+        if not np.isfinite(arr).all():
+            at = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+            raise ValueError(f"{name} must be finite, got {arr[at]} at {at[1:] if single else at}")
+        return arr, single
+
+    def _controller_batch(self, observation: Mapping[str, Any]) -> ControllerObservation:
+        """A controller observation (a dict) as float64 rows, checked key by key."""
+        keys = ["task", "q", "time_s", "expansion"]
+        if self.obs_mode == "controller" and self.reference_steps:
+            keys.append("reference")
+        missing = [k for k in keys if k not in observation]
+        if missing:
+            raise ValueError(
+                f"the controller observation lacks {', '.join(map(repr, missing))}; it holds "
+                f"{', '.join(map(repr, observation))} (make the env with obs_mode='controller')"
+            )
+        task, single = self._rows(observation["task"], "observation['task']", (self.n_obs,))
+        n = task.shape[0]
+        shapes = {"q": (6,), "time_s": (1,), "expansion": (1,)}
+        if "reference" in keys:
+            ref = np.asarray(observation["reference"])
+            if ref.ndim < 2 or ref.shape[-2] < self.reference_steps + 1:
+                raise ValueError(
+                    f"observation['reference'] must hold at least {self.reference_steps + 1} "
+                    f"rows (reference_steps >= {self.reference_steps}), got shape {ref.shape}; "
+                    f"make the env with reference_steps={self.reference_steps}"
+                )
+            shapes["reference"] = ref.shape[-2:]
+        rows = {}
+        for key, shape in shapes.items():
+            arr, one = self._rows(observation[key], f"observation[{key!r}]", shape)
+            if one != single or arr.shape[0] != n:
+                raise ValueError(
+                    f"observation[{key!r}] holds {arr.shape[0]} rows but observation['task'] {n}"
+                )
+            rows[key] = arr
+        return ControllerObservation(
+            task, rows["q"], rows["time_s"][:, 0], rows["expansion"][:, 0], rows.get("reference")
+        )
 
     def state_size(self, state: Any) -> int:
         """How many envs ``state`` holds (rows of its first array)."""
@@ -194,19 +215,18 @@ class BatchController(abc.ABC):
             ``[-1, 1]``.
         """
         del deterministic
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        if single:
-            obs = obs[None]
-        if obs.ndim != 2 or obs.shape[1] != self.n_obs:
-            want = f"({self.n_obs},) or (N, {self.n_obs})"
-            raise ValueError(f"observation must have shape {want}, got {np.shape(observation)}")
-        if not np.isfinite(obs).all():
-            row, col = np.argwhere(~np.isfinite(obs))[0]
+        if isinstance(observation, Mapping):
+            data = self._controller_batch(observation)
+            obs, single = data.task, np.ndim(observation.get("task")) == 1
+        elif self.obs_mode == "controller":
             raise ValueError(
-                f"observation must be finite, got {obs[row, col]} at "
-                f"{(int(col),) if single else (int(row), int(col))}"
+                f"{type(self).__name__} reads the controller observation (a dict of task, q, "
+                "time_s, expansion, reference): make the env with obs_mode='controller', e.g. "
+                "gym.make('TransBoat/Tracking-v0', obs_mode='controller')"
             )
+        else:
+            obs, single = self._rows(observation, "observation", (self.n_obs,))
+            data = None
         n = obs.shape[0]
         if state is None:
             state = self.initial_state(n)
@@ -225,6 +245,6 @@ class BatchController(abc.ABC):
                 )
             if mask.any():
                 state = self.reset_state(state, mask)
-        actions, state = self.act(obs, state)
+        actions, state = self.act(data if self.obs_mode == "controller" else obs, state)
         actions = np.clip(actions, -1.0, 1.0).astype(self.action_dtype)
         return (actions[0] if single else actions), state

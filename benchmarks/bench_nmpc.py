@@ -46,7 +46,7 @@ Paper (Fig. 'tracking', Section IV-B), qualitatively:
 
 def closed_loop(env, policy, steps: int, seed: int = 0) -> dict[str, float | np.ndarray]:
     """Run ``policy`` on ``env`` for ``steps`` steps; errors, effort, solve times."""
-    dt = env.unwrapped.core.dt
+    dt = env.get_wrapper_attr("boat_spec").dt
     obs, _ = env.reset(seed=seed)
     state = None
     err, times, fallbacks, thrust = [], [], 0, []
@@ -88,7 +88,8 @@ def solve_times(steps: int) -> None:
     for horizon in (10, 20, 40):
         for form in FORMS:
             for solver in SOLVERS:
-                env = gym.make(ID, trajectory="square", form=form, max_episode_steps=steps)
+                env = gym.make(ID, trajectory="square", form=form, max_episode_steps=steps,
+                               obs_mode="controller", reference_steps=horizon)  # fmt: skip
                 pol = NMPC(env, horizon=horizon, solver=solver)
                 r = closed_loop(env, pol, steps)
                 t = r["times_ms"]
@@ -111,7 +112,9 @@ def experiment(steps: int, controllers: dict[str, object], title: str, **env_kw)
     for traj in TRAJECTORIES:
         for form in FORMS:
             for name, make in controllers.items():
-                env = gym.make(ID, trajectory=traj, form=form, max_episode_steps=steps, **env_kw)
+                # the controller observation: the NMPC reads it, the PID its task entry
+                env = gym.make(ID, trajectory=traj, form=form, max_episode_steps=steps,
+                               obs_mode="controller", **env_kw)  # fmt: skip
                 r = closed_loop(env, make(env), steps)
                 results[traj, form, name] = r
                 flag = "  (hit the wall)" if r["terminated"] else ""

@@ -101,7 +101,7 @@ def closed_loop_mae(env, policy, seed: int, steps: int = 1000) -> dict[str, floa
     metric functions (as ``bench_nmpc``, ``transboat-bench``)."""
     from transboat_gym.benchmark.metrics import control_effort, tracking_errors
 
-    dt = env.unwrapped.core.dt
+    dt = env.get_wrapper_attr("boat_spec").dt
     obs, _ = env.reset(seed=seed)
     state, err, thrust = None, [], []
     episode_start = np.ones(1, dtype=bool)
@@ -148,7 +148,9 @@ def compare(agent_paths: list[str], seeds: int, steps: int) -> dict:
                     if only is not None and only != form:
                         cells.append(f"{'-':>24}")
                         continue
-                    env = gym.make(ID, trajectory=traj, form=form, **sea_kw)
+                    # the NMPC reads the controller observation (the others the task's)
+                    mode = "controller" if name == "NMPC" else "task"
+                    env = gym.make(ID, trajectory=traj, form=form, obs_mode=mode, **sea_kw)
                     policy = factory(env)
                     res = [closed_loop_mae(env, policy, 100 + s, steps) for s in range(seeds)]
                     maes = np.array([r["mae"] for r in res])
@@ -192,7 +194,7 @@ def reference_eval_error(agent, factory) -> float:
     base = EVAL_SEED_OFFSET + 1000 * int(agent.meta.get("seed", 0))
     errs = []
     for i in range(n):
-        env = gym.make(agent.env_id, **kwargs)
+        env = gym.make(agent.env_id, obs_mode="controller", **kwargs)  # the NMPC's observation
         policy = factory(env)
         obs, _ = env.reset(seed=base + i)
         state = None

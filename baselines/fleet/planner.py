@@ -80,36 +80,21 @@ _OPTIONS = (
 )  # fmt: skip
 
 
-class _BoatsView:
-    """The boats of a construction core as a planner sees a single-boat task core (one lane:
-    the planner batch's rows are the fleet's boats)."""
-
-    def __init__(self, core: Any, n_obs: int) -> None:
-        b = core.boats
-        self.params, self.dt, self.form = b.params, b.dt, b.form
-        self.f_pos, self.f_neg, self.n_act, self.L0 = b.f_pos, b.f_neg, b.n_act, b.L0
-        self.n_obs, self.n, self.q = n_obs, 1, core.q
-        self.docking = core.docking
-
-
-class _ViewEnv:
-    def __init__(self, view: _BoatsView) -> None:
-        self.core = view
-
-
 class _FleetDriver(_Planner):
     """The planners' setpoint and controller over the fleet's rows; ``pose`` and ``plan`` read
     the fleet (the boat's index is the last column of the observation row it gets)."""
 
+    task = "bridge"
     task_name = "construction"
 
     def __init__(self, fleet: FleetPlanner, controller: Any, **options: Any) -> None:
+        from transboat_gym.envs.spec import ObsMode, describe
         from transboat_gym.tasks.bridge import BRIDGE_OBS
 
         core = fleet.core
-        view = _BoatsView(core, len(BRIDGE_OBS) + core.n_act)
-        self.core_type = _BoatsView
-        super().__init__(_ViewEnv(view), controller, **options)
+        # one lane: the planner batch's rows are the fleet's boats, each a bridge boat
+        spec = describe(core.boats, "bridge", BRIDGE_OBS, ObsMode.TASK, 0, {})
+        super().__init__(spec, controller, **options)
         self.fleet = fleet
         ix = {k: j for j, k in enumerate(BRIDGE_OBS)}
         self.ix = ix

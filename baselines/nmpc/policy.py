@@ -1,15 +1,18 @@
 """The NMPC as an SB3-style policy: per env, read the state and reference, solve, apply ``u(0)``.
 
-Each call, for each env ``i`` of the batch (in order; one solve each):
+It reads the controller observation (``obs_mode="controller"``, ``transboat_gym.envs.spec``), so
+everything it needs arrives as data. Each call, for each env ``i`` of the batch (in order; one
+solve each):
 
-1. ``q_0`` is env ``i``'s measured state (``core.meas``, the true state unless a sensor model is
-   on), ``t`` its clock and ``l`` its expansion, read from the env's task core; the observation
-   row is checked against them (``check_observation``), so a stale or reordered batch is an
-   error rather than a silent wrong answer.
-2. The reference over the horizon is ``Reference.state(t + k dt)``, ``k = 0..N`` (time-varying;
-   its heading unwrapped to the branch nearest ``psi``), the previous input ``u(-1)`` is the
-   env's last applied action (from the observation), the bounds are the thrusters' limits and
-   the pool's walls less ``wall_margin_m`` (intersected with ``q_min``/``q_max``).
+1. ``q_0`` is env ``i``'s measured state (``q``: the true state unless a sensor model is on) and
+   ``l`` its expansion; with ``check_observation`` the task observation's velocities and
+   expansion are checked against them, so a mangled observation (normalised, stacked, from
+   another env) is an error rather than a silent wrong answer.
+2. The reference over the horizon is the observation's window ``Reference.state(t + k dt)``,
+   ``k = 0..N`` (time-varying; its heading unwrapped to the branch nearest ``psi``), the
+   previous input ``u(-1)`` is the env's last applied action (from the task observation), the
+   bounds are the thrusters' limits and the pool's walls less ``wall_margin_m`` (intersected
+   with ``q_min``/``q_max``).
 3. The problem (:mod:`.transcription`) is solved (:mod:`.solver`) from the previous solution
    shifted by one step, or, at an episode's start, from the measured state held over the horizon
    with the last input. The first input is applied, normalised into the env's action.
@@ -39,10 +42,11 @@ from transboat_gym.tasks.tracking import OBS_HIGH, OBS_LOW, TRACKING_OBS
 
 from ..policy import (
     BatchController,
+    ControllerObservation,
     actions_to_forces,
     check_options,
+    controller_spec,
     forces_to_actions,
-    tracking_slots,
 )
 from .model import require_casadi
 from .solver import Solution, SolverKind, get_solver, parse_solver
@@ -107,11 +111,14 @@ class NMPC(BatchController):
     """The paper's NMPC (Section III-C) for ``TransBoat/Tracking-v0``, as an SB3 policy.
 
     Args:
-        env: a tracking env, its native vector env or an SB3 ``VecEnv`` over them. The boat's
-            parameters (the prediction model), ``dt``, form, thruster limits, and at every call
-            each env's state, clock and reference, are read from it.
-        horizon: ``N``, shooting intervals (20).
-        dt: shooting interval [s] (default: the env's control step, 0.1 s).
+        env: a tracking env made with ``obs_mode="controller"`` (its native, sync or async
+            vector env, or an SB3 ``VecEnv`` over them). The boat's parameters (the prediction
+            model), ``dt``, form and thruster limits are read from its ``boat_spec``; each
+            call's state, clock and reference window come in the observation.
+        horizon: ``N``, shooting intervals (20; at most the env's ``reference_steps`` divided by
+            ``dt`` in control steps).
+        dt: shooting interval [s], a whole number of the env's control steps (default: one,
+            0.1 s).
         weights: :class:`~.transcription.Weights` or a dict (the paper's by default).
         solver: ``"sqp-qrqp"`` (default), ``"sqp-osqp"`` or ``"ipopt"`` (:mod:`.solver`).
         max_iter: iteration cap of the SQP per step (3; see :mod:`.solver`).
@@ -121,7 +128,8 @@ class NMPC(BatchController):
         q_min, q_max: extra state bounds, 6 numbers each (``inf`` for none); default none.
         on_failure: ``"raise"`` (default) or ``"apply"``, see :class:`OnFailure`.
         stop_tolerance: ``(metres, radians)`` of the paper's stopping rule, or ``None`` (off).
-        check_observation: check each observation row against its env (default True).
+        check_observation: check each task observation row against the measured state in the
+            same observation (default True).
         expansion_m: in the free form, the expansion to command [m] (default: hold the current
             one; the NMPC predicts with ``l`` held over the horizon).
 
@@ -130,18 +138,19 @@ class NMPC(BatchController):
         ValueError: an unknown option or a bad value, listing the valid ones.
     """
 
+    obs_mode = "controller"
+
     def __init__(self, env: Any, **options: Any) -> None:
         require_casadi()
         check_options(options, _OPTIONS, "NMPC")
-        self.slots = tracking_slots(env, "NMPC")
-        core = self.slots[0][0]
-        self.params = core.params
-        self.env_dt = float(core.dt)
-        self.form = core.form
-        self.f_pos = np.array(core.f_pos, dtype=np.float64)
-        self.f_neg = np.array(core.f_neg, dtype=np.float64)
-        self.n_act = int(core.n_act)
-        self.n_obs = _N_TASK_OBS + self.n_act
+        spec, self.n_envs = controller_spec(env, "tracking", "NMPC")
+        self.params = spec.params
+        self.env_dt = float(spec.dt)
+        self.form = spec.form
+        self.f_pos = np.array(spec.f_pos, dtype=np.float64)
+        self.f_neg = np.array(spec.f_neg, dtype=np.float64)
+        self.n_act = spec.n_act
+        self.n_obs = spec.n_obs
 
         horizon = options.get("horizon", 20)
         if not _positive_int(horizon):
@@ -155,6 +164,22 @@ class NMPC(BatchController):
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
         self.horizon, self.dt = int(horizon), dt
+        # the reference window comes at the env's control step: the shooting interval is a
+        # whole number of them
+        self._stride = round(dt / self.env_dt)
+        if self._stride < 1 or abs(self._stride * self.env_dt - dt) > 1e-9 * dt:
+            raise ValueError(
+                f"dt must be a whole number of the env's control steps ({self.env_dt} s), got {dt}"
+            )
+        self.reference_steps = self._stride * self.horizon
+        if spec.mode.value != "controller" or spec.reference_steps < self.reference_steps:
+            raise ValueError(
+                "the NMPC reads the measured state and the reference window from the controller "
+                "observation: make the env with obs_mode='controller' and reference_steps >= "
+                f"{self.reference_steps} (horizon {self.horizon} x dt {dt} s), e.g. "
+                "gym.make('TransBoat/Tracking-v0', obs_mode='controller'); got obs_mode="
+                f"{spec.mode.value!r}, reference_steps={spec.reference_steps}"
+            )
         self.weights = _weights(options.get("weights", PAPER_WEIGHTS))
         kind = parse_solver(options.get("solver", SolverKind.SQP_QRQP))
         fallback = options.get("fallback", SolverKind.IPOPT)
@@ -232,11 +257,11 @@ class NMPC(BatchController):
         return NMPCState(w, lam, warm.astype(bool))
 
     # ------------------------------------------------------------------ one env
-    def reference_window(self, core: Any, j: int, psi: float) -> np.ndarray:
-        """Env ``j``'s reference states ``(N+1, 6)`` at ``t, t + dt, ..., t + N dt``, heading
-        unwrapped onto the branch nearest ``psi``."""
-        times = float(core.t[j]) + self.dt * np.arange(self.horizon + 1)
-        ref = np.array(core.reference(j).state(times), dtype=np.float64)
+    def reference_window(self, window: np.ndarray, psi: float) -> np.ndarray:
+        """The reference states ``(N+1, 6)`` at ``t, t + dt, ..., t + N dt`` from an
+        observation's window ``(K+1, 6)`` at the env's control step, heading unwrapped onto the
+        branch nearest ``psi``."""
+        ref = np.array(window[:: self._stride][: self.horizon + 1], dtype=np.float64)
         head = np.unwrap(ref[:, 2])
         head += 2.0 * np.pi * np.round((psi - head[0]) / (2.0 * np.pi))
         ref[:, 2] = head
@@ -249,17 +274,17 @@ class NMPC(BatchController):
         lo = np.array([-reach, -reach, -np.inf, -np.inf, -np.inf, -np.inf])
         return np.maximum(lo, self.q_min), np.minimum(-lo, self.q_max)
 
-    def _sync_check(self, row: np.ndarray, core: Any, j: int, i: int) -> None:
-        want = np.r_[core.meas[3:6, j], core.l[j]]
+    def _sync_check(self, row: np.ndarray, q0: np.ndarray, l: float, i: int) -> None:
+        want = np.r_[q0[3:6], l]
         idx = [*_I_NU, _I_L]
         want = np.clip(want, OBS_LOW[idx], OBS_HIGH[idx]).astype(np.float32).astype(np.float64)
         got = row[idx]
         if not np.allclose(got, want, rtol=1e-5, atol=1e-5):
             raise ValueError(
-                f"observation row {i} does not match env {i}'s current state (velocities and "
-                f"expansion {got.round(6).tolist()} vs {want.round(6).tolist()}): the NMPC reads "
-                "each env's reference and clock from the env, so pass the observations the env "
-                "just returned, in its order (or check_observation=False)"
+                f"observation row {i}: the task observation's velocities and expansion "
+                f"{got.round(6).tolist()} do not match its measured state and expansion "
+                f"{want.round(6).tolist()}: pass the observations the env returned, unchanged "
+                "(not normalised or stacked), in its order (or check_observation=False)"
             )
 
     def _arrived(self, q0: np.ndarray, ref: np.ndarray) -> bool:
@@ -278,14 +303,15 @@ class NMPC(BatchController):
         )
 
     def _solve_one(
-        self, row: np.ndarray, core: Any, j: int, i: int, w: np.ndarray, lam: np.ndarray, warm: bool
+        self, obs: ControllerObservation, i: int, w: np.ndarray, lam: np.ndarray, warm: bool
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        row = obs.task[i]
+        q0 = np.array(obs.q[i], dtype=np.float64)
+        l = float(obs.expansion[i])
         if self.check_observation:
-            self._sync_check(row, core, j, i)
-        q0 = np.array(core.meas[:, j], dtype=np.float64)
-        l = float(core.l[j])
+            self._sync_check(row, q0, l, i)
         u_prev = actions_to_forces(row[_N_TASK_OBS : _N_TASK_OBS + NU], self.f_pos, self.f_neg)
-        ref = self.reference_window(core, j, q0[2])
+        ref = self.reference_window(obs.reference[i], q0[2])
         if self.stop_tolerance is not None and self._arrived(q0, ref):
             self.last_solutions.append(None)
             return np.zeros(NU), w, lam, False
@@ -306,7 +332,7 @@ class NMPC(BatchController):
             self.failures += 1
             if self.on_failure is OnFailure.RAISE or not np.isfinite(sol.w).all():
                 raise RuntimeError(
-                    f"NMPC solve failed for env {i} at t = {float(core.t[j]):.2f} s "
+                    f"NMPC solve failed for env {i} at t = {float(obs.time_s[i]):.2f} s "
                     f"({sol.solver.value}: {sol.status}); the problem may be infeasible (the "
                     "boat too close to a wall to stop, or bounds that exclude the state); "
                     "on_failure='apply' applies the best iterate instead"
@@ -316,28 +342,22 @@ class NMPC(BatchController):
         return f, sol.w, sol.lam_g, True
 
     # ------------------------------------------------------------------ batch
-    def act(self, obs: np.ndarray, state: NMPCState) -> tuple[np.ndarray, NMPCState]:
-        n = obs.shape[0]
-        if n != len(self.slots):
-            raise ValueError(
-                f"this NMPC drives {len(self.slots)} env(s) but got {n} observation rows"
-            )
+    def act(self, obs: ControllerObservation, state: NMPCState) -> tuple[np.ndarray, NMPCState]:
+        n = obs.task.shape[0]
         state = self._check_state(state, n)
         w = np.array(state.w, dtype=np.float64)
         lam = np.array(state.lam_g, dtype=np.float64)
         warm = np.array(state.warm, dtype=bool)
         forces = np.zeros((n, NU))
         self.last_solutions = []
-        for i, (core, j) in enumerate(self.slots):
-            forces[i], w[i], lam[i], warm[i] = self._solve_one(
-                obs[i], core, j, i, w[i], lam[i], bool(warm[i])
-            )
+        for i in range(n):
+            forces[i], w[i], lam[i], warm[i] = self._solve_one(obs, i, w[i], lam[i], bool(warm[i]))
         a = forces_to_actions(forces, self.f_pos, self.f_neg)
         if self.n_act > NU:
             out = np.zeros((n, self.n_act))
             out[:, :NU] = a
             if self.form.free:
-                l = obs[:, _I_L] if self.expansion_m is None else np.full(n, self.expansion_m)
+                l = obs.task[:, _I_L] if self.expansion_m is None else np.full(n, self.expansion_m)
                 span = self.params.l_max_m - self.params.l_min_m
                 out[:, NU] = 2.0 * (l - self.params.l_min_m) / span - 1.0
             a = out

@@ -18,6 +18,7 @@ from transboat_gym.dynamics import PAPER_PARAMS, fossen, step  # noqa: E402
 from transboat_gym.tasks.references import waypoints  # noqa: E402
 
 ID = "TransBoat/Tracking-v0"
+CTRL = {"obs_mode": "controller"}  # the NMPC reads the controller observation
 
 
 # ---------------------------------------------------------------------------- model
@@ -142,7 +143,7 @@ def run(env, policy, steps, seed=0):
 def test_tracks_the_square_below_1_cm_mae(form):
     # One lap (12 m at 0.15 m/s = 80 s) of the paper model, from a start 0.25 m off; the MAE of
     # the env's position error is taken over t in [10, 80] s, after the initial transient.
-    env = gym.make(ID, trajectory="square", form=form)
+    env = gym.make(ID, trajectory="square", form=form, **CTRL)
     err, *_ = run(env, NMPC(env), 800)
     assert err[99:].mean() < 0.01
     assert err[99:].mean() < 1e-3  # measured: 0.12-0.14 mm; the corners give the 8 mm peaks
@@ -151,7 +152,7 @@ def test_tracks_the_square_below_1_cm_mae(form):
 
 def test_regulates_to_a_fixed_point_and_stops():
     ref = waypoints(np.array([[0.0, 0.0], [0.6, -0.4]]), speed_mps=50.0, heading_rad=0.3)
-    env = gym.make(ID, trajectory=ref, reset_noise_m=0.0)
+    env = gym.make(ID, trajectory=ref, reset_noise_m=0.0, **CTRL)
     pol = NMPC(env, stop_tolerance=(0.005, 0.01))
     err, q, f, _ = run(env, pol, 150)
     assert err[100:].max() < 0.005
@@ -165,20 +166,20 @@ def test_respects_every_bound():
     # A reference past the wall: the state bound (pool less 5 cm) holds the boat; the thrusters
     # saturate on the way.
     ref = waypoints(np.array([[1.5, 0.0], [2.9, 0.0]]), speed_mps=1.0)
-    env = gym.make(ID, trajectory=ref, reset_noise_m=0.0)
-    core = env.unwrapped.core
+    env = gym.make(ID, trajectory=ref, reset_noise_m=0.0, **CTRL)
+    boat = env.get_wrapper_attr("boat_spec")
     pol = NMPC(env)
     _, q, f, plans = run(env, pol, 25)
     reach = 3.0 - 0.6 - 0.05
     assert q[:, 0].max() <= reach + 1e-6
     assert q[-1, 0] == pytest.approx(reach, abs=1e-3)
-    assert (f >= -core.f_neg - 1e-12).all() and (f <= core.f_pos + 1e-12).all()
-    assert np.isclose(f, core.f_pos).any() or np.isclose(f, -core.f_neg).any()  # active
+    assert (f >= -boat.f_neg - 1e-12).all() and (f <= boat.f_pos + 1e-12).all()
+    assert np.isclose(f, boat.f_pos).any() or np.isclose(f, -boat.f_neg).any()  # active
     tr = pol.tr
     for w in plans:
         qp, up = tr.unpack(w)
         assert (np.abs(qp[1:, :2]) <= reach + 1e-6).all()
-        assert (up >= -core.f_neg - 1e-6).all() and (up <= core.f_pos + 1e-6).all()
+        assert (up >= -boat.f_neg - 1e-6).all() and (up <= boat.f_pos + 1e-6).all()
 
 
 # ---------------------------------------------------------------------------- SB3 and memory
@@ -186,14 +187,16 @@ def test_runs_in_evaluate_policy_single_and_vectorised():
     evaluation = pytest.importorskip("stable_baselines3.common.evaluation")
     sb3 = pytest.importorskip("transboat_gym.envs.sb3")
     steps = 30
-    env = gym.make(ID, trajectory="circle", form="expanded", max_episode_steps=steps)
+    env = gym.make(ID, trajectory="circle", form="expanded", max_episode_steps=steps, **CTRL)
     pol = NMPC(env)
     assert isinstance(pol, Policy)
     _, n1 = evaluation.evaluate_policy(
         pol, env, n_eval_episodes=2, return_episode_rewards=True, warn=False
     )
     assert n1 == [steps, steps]
-    venv = sb3.make_sb3_vec_env(ID, num_envs=4, trajectory="circle", max_episode_steps=steps)
+    venv = sb3.make_sb3_vec_env(
+        ID, num_envs=4, trajectory="circle", max_episode_steps=steps, **CTRL
+    )
     venv.seed(5)
     vpol = NMPC(venv)
     rv, nv = evaluation.evaluate_policy(
@@ -201,7 +204,7 @@ def test_runs_in_evaluate_policy_single_and_vectorised():
     )
     assert nv == [steps] * 8
     for i in range(4):  # env i's first episode, alone with seed 5 + i
-        single = gym.make(ID, trajectory="circle", max_episode_steps=steps)
+        single = gym.make(ID, trajectory="circle", max_episode_steps=steps, **CTRL)
         spol = NMPC(single)
         obs, _ = single.reset(seed=5 + i)
         state, total = None, 0.0
@@ -213,7 +216,7 @@ def test_runs_in_evaluate_policy_single_and_vectorised():
 
 
 def test_warm_start_resets_on_episode_start():
-    venv = gym.make_vec(ID, num_envs=3, vectorization_mode="vector_entry_point")
+    venv = gym.make_vec(ID, num_envs=3, vectorization_mode="vector_entry_point", **CTRL)
     pol = NMPC(venv)
     obs, _ = venv.reset(seed=0)
     a, s = pol.predict(obs)
@@ -233,7 +236,13 @@ def test_warm_start_resets_on_episode_start():
 
 # ---------------------------------------------------------------------------- bad input
 def test_bad_input_is_an_error():
-    env = gym.make(ID)
+    with pytest.raises(ValueError, match="obs_mode='controller'"):
+        NMPC(gym.make(ID))  # the task observation alone has no state nor reference
+    with pytest.raises(ValueError, match="reference_steps >= 30"):
+        NMPC(gym.make(ID, obs_mode="controller", reference_steps=20), horizon=30)
+    with pytest.raises(ValueError, match="whole number of the env's control steps"):
+        NMPC(gym.make(ID, **CTRL), dt=0.15)
+    env = gym.make(ID, **CTRL)
     with pytest.raises(ValueError, match=r"valid ones are: .*horizon"):
         NMPC(env, horizn=10)
     with pytest.raises(ValueError, match="sqp-qrqp"):
@@ -252,22 +261,30 @@ def test_bad_input_is_an_error():
         Weights(H=(0.0, 0.01, 0.01, 0.01))
     pol = NMPC(env)
     obs, _ = env.reset(seed=0)
-    bad = obs.copy()
-    bad[5] = np.nan
-    with pytest.raises(ValueError, match="finite"):
+    bad = {**obs, "task": obs["task"].copy()}
+    bad["task"][5] = np.nan
+    with pytest.raises(ValueError, match=r"observation\['task'\] must be finite"):
+        pol.predict(bad)
+    bad = {**obs, "q": np.r_[obs["q"][:5], np.inf]}
+    with pytest.raises(ValueError, match=r"observation\['q'\] must be finite"):
         pol.predict(bad)
     with pytest.raises(ValueError, match="shape"):
-        pol.predict(obs[:10])
-    stale = obs.copy()
-    stale[4] += 0.5  # a velocity the env does not have
-    with pytest.raises(ValueError, match="does not match env 0"):
+        pol.predict({**obs, "task": obs["task"][:10]})
+    with pytest.raises(ValueError, match="lacks 'reference'"):
+        pol.predict({k: v for k, v in obs.items() if k != "reference"})
+    with pytest.raises(ValueError, match="obs_mode='controller'"):
+        pol.predict(obs["task"])  # the task observation alone
+    stale = {**obs, "task": obs["task"].copy()}
+    stale["task"][4] += 0.5  # a velocity the measured state does not have
+    with pytest.raises(ValueError, match="do not match its measured state"):
         pol.predict(stale)
-    with pytest.raises(ValueError, match="drives 1 env"):
-        pol.predict(np.repeat(obs[None], 2, 0))
+    with pytest.raises(ValueError, match=r"holds 2 rows but observation\['task'\] 1"):
+        pol.predict({**obs, "task": np.repeat(obs["task"][None], 1, 0),
+                     "q": np.repeat(obs["q"][None], 2, 0)})  # fmt: skip
 
 
 def test_an_infeasible_problem_raises_or_is_applied_and_counted():
-    env = gym.make(ID, reset_noise_m=0.0)
+    env = gym.make(ID, reset_noise_m=0.0, **CTRL)
     obs, _ = env.reset(seed=0)
     q_max = [-2.0, np.inf, np.inf, np.inf, np.inf, np.inf]  # the boat is at x = -1.5 m, at rest
     with pytest.raises(RuntimeError, match="infeasible"):

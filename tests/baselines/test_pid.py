@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 import transboat_gym  # noqa: F401 - registers the envs
-from baselines import PID, PIDGains, Policy, env_slots
+from baselines import PID, PIDGains, Policy
 from baselines.pid import TABLE_III, form_gains, table_gains
 from transboat_gym.dynamics.allocation import body_forces
+from transboat_gym.envs.spec import boat_specs
 from transboat_gym.tasks.references import waypoints
 from transboat_gym.tasks.tracking import TRACKING_OBS
 
@@ -208,8 +209,8 @@ def test_finds_the_envs_behind_wrappers_and_sb3_vec_envs():
     vec_env = pytest.importorskip("stable_baselines3.common.vec_env")
     envs = [gym.make(ID, trajectory="circle") for _ in range(2)]
     dummy = vec_env.VecMonitor(vec_env.DummyVecEnv([lambda e=e: e for e in envs]))
-    slots = env_slots(dummy)
-    assert [(c, i) for c, i in slots] == [(e.unwrapped.core, 0) for e in envs]
+    specs = boat_specs(dummy)
+    assert specs == [e.get_wrapper_attr("boat_spec") for e in envs]  # the envs' own objects
     obs = dummy.reset()
     a, s = PID(dummy).predict(obs)
     assert a.shape == (2, 4) and s.shape == (2, 3)

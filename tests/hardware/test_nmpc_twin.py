@@ -43,12 +43,14 @@ def test_nmpc_tracks_the_square_through_the_twin():
     6.4 mm against 0.12 mm; the simulation's error is near the model's own floor, so the
     factor is large while the twin's error stays at the scale of the Motive filter's lag, the
     integer pulse widths and a scaled clock's jitter)."""
-    sim = gym.make("TransBoat/Tracking-v0", trajectory="square")
+    sim = gym.make("TransBoat/Tracking-v0", trajectory="square", obs_mode="controller")
     q0 = sim.reset(seed=0)[1]["q"]
     sim_mae = _mae(sim)
     with DigitalTwin(q0=q0, time_scale=4.0) as twin:
         cfg = twin.config(safety=SAFETY)
-        env = make_hardware_env("TransBoat/Tracking-v0", cfg, trajectory="square")
+        env = make_hardware_env(
+            "TransBoat/Tracking-v0", cfg, trajectory="square", obs_mode="controller"
+        )
         try:
             twin_mae = _mae(env)
         finally:

@@ -47,7 +47,10 @@ def _nan_to_none(x: float) -> float | None:
 
 
 def make_env(spec: EpisodeSpec) -> Any:
-    """The spec's env: a gymnasium env, or for a fleet the ``construction_v0`` parallel env."""
+    """The spec's env: a gymnasium env, or for a fleet the ``construction_v0`` parallel env.
+
+    Made with the observation the spec's policy reads (``registry.obs_mode``: the NMPC takes
+    the controller observation)."""
     if spec.kind == "fleet":
         from .fleet import make_env as make_fleet_env
 
@@ -59,6 +62,9 @@ def make_env(spec: EpisodeSpec) -> Any:
     kwargs: dict[str, Any] = dict(spec.options)
     kwargs["form"] = env_form(spec.form)
     kwargs["sea_state"] = spec.sea
+    mode = registry.obs_mode(spec.policy, spec.kind)
+    if mode != "task":
+        kwargs["obs_mode"] = mode
     if spec.max_episode_steps is not None:
         kwargs["max_episode_steps"] = spec.max_episode_steps
     return gym.make(spec.env_id, **kwargs)
@@ -105,9 +111,9 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
 def _run(spec: EpisodeSpec) -> dict[str, Any]:
     t_wall = time.perf_counter()
     env = make_env(spec)
-    core = env.unwrapped.core
-    dt = float(core.dt)
-    has_attitude = core.plant is not None and core.plant.attitude is not None
+    boat = env.get_wrapper_attr("boat_spec")
+    dt = float(boat.dt)
+    has_attitude = boat.attitude
     obs, info = env.reset(seed=spec.seed)
     policy = registry.make_policy(spec.policy, spec.kind, spec.env_id, env, spec.seed)
     state, start = None, np.ones(1, dtype=bool)
@@ -160,8 +166,10 @@ def _run(spec: EpisodeSpec) -> dict[str, Any]:
     }
     if err:
         trace["err_m"] = _round(np.asarray(err)[keep], 9)
-        ref = np.asarray(core.reference(0).points)
-        trace["ref_xy"] = _round(ref[_thin(len(ref))], 4)
+        path = boat.geometry.get("reference")
+        if path is not None:  # a fixed path (a random one is new every episode)
+            ref = np.asarray(path.points)
+            trace["ref_xy"] = _round(ref[_thin(len(ref))], 4)
     if has_attitude:
         trace["roll_deg"] = _round(np.degrees(att_a[keep, 0]), 4)
         trace["pitch_deg"] = _round(np.degrees(att_a[keep, 1]), 4)

@@ -138,6 +138,19 @@ def check_name(name: str, kind: str) -> None:
     raise ValueError(f"unknown policy {name!r}; valid ones are: {_valid_names(kind)}")
 
 
+def obs_mode(name: str, kind: str) -> str:
+    """The env's ``obs_mode`` that policy ``name`` reads on task ``kind``: ``"controller"`` for
+    the tracking NMPC and for a ``module:Class`` whose class says so (``obs_mode`` class
+    attribute, as ``baselines.BatchController`` has), else ``"task"``."""
+    if kind == "fleet":
+        return "task"
+    if name == "nmpc":
+        return "controller" if kind == "tracking" else "task"
+    if _is_class_ref(name):
+        return str(getattr(_class_of(name), "obs_mode", "task"))
+    return "task"
+
+
 def _builtin(name: str, kind: str, env: Any, seed: int) -> Any:
     import baselines
 

@@ -20,6 +20,7 @@ from gymnasium.vector.utils import batch_space
 
 from .._validate import reject_unknown
 from .options import parse_positive
+from .spec import BoatSpec, ObsMode, controller_space, parse_obs_mode
 
 __all__ = ["CoreEnv", "CoreVectorEnv"]
 
@@ -27,6 +28,62 @@ _AUTORESET = {
     "next_step": gym.vector.AutoresetMode.NEXT_STEP,
     "same_step": gym.vector.AutoresetMode.SAME_STEP,
 }
+
+
+def _split_obs_mode(kwargs: dict[str, Any], core_class: type) -> tuple[ObsMode, int]:
+    """Pop ``obs_mode`` (``task`` | ``controller``) and, where the task has a reference
+    (tracking), ``reference_steps`` (the controller observation's window, default 20)."""
+    mode = parse_obs_mode(kwargs.pop("obs_mode", ObsMode.TASK))
+    if not getattr(core_class, "has_reference", False):
+        return mode, 0
+    steps = kwargs.pop("reference_steps", None)
+    if steps is None:
+        return mode, (DEFAULT_REFERENCE_STEPS if mode is ObsMode.CONTROLLER else 0)
+    steps = parse_positive(steps, "reference_steps", "control steps", integer=True)
+    if mode is not ObsMode.CONTROLLER:
+        raise ValueError("reference_steps is the window of obs_mode='controller'; pass both")
+    return mode, steps
+
+
+class _Observer:
+    """The observation of envs ``idx`` from a task core: the task's ``Box`` rows, or the
+    controller ``Dict`` (``envs.spec``)."""
+
+    def __init__(self, core: Any, mode: ObsMode, reference_steps: int) -> None:
+        self.core, self.mode, self.k = core, mode, reference_steps
+        self.controller = mode is ObsMode.CONTROLLER
+        self._ticks = np.arange(reference_steps + 1) * float(core.dt)
+
+    def spec(self) -> BoatSpec:
+        return self.core.boat_spec(self.mode, self.k)
+
+    def space(self, task_space: gym.spaces.Box) -> gym.spaces.Space:
+        return controller_space(task_space, self.k) if self.controller else task_space
+
+    def rows(self, idx: np.ndarray | None = None) -> Any:
+        """Envs ``idx`` (``None``: all) as a batch."""
+        core = self.core
+        sel = slice(None) if idx is None else idx
+        task = core.obs[sel].astype(np.float32)
+        if not self.controller:
+            return task
+        out = {
+            "task": task,
+            "q": np.array(core.meas[:, sel].T, dtype=np.float64, order="C"),
+            "time_s": np.array(core.t[sel], dtype=np.float64)[:, None],
+            "expansion": np.array(core.l[sel], dtype=np.float64)[:, None],
+        }
+        if self.k:
+            envs = range(core.n) if idx is None else idx
+            out["reference"] = np.stack(
+                [core.reference(int(i)).state(float(core.t[i]) + self._ticks) for i in envs]
+            )
+        return out
+
+    def one(self, i: int) -> Any:
+        if not self.controller:
+            return self.core.obs[i].astype(np.float32)
+        return {key: value[0] for key, value in self.rows(np.array([i])).items()}
 
 
 def _split_render_mode(
@@ -38,6 +95,9 @@ def _split_render_mode(
         raise ValueError(f"render_mode must be one of {modes}, got {render_mode!r}")
     return kwargs, render_mode
 
+
+#: The controller observation's default reference window (the NMPC's default horizon).
+DEFAULT_REFERENCE_STEPS = 20
 
 #: The values of the single envs' ``backend`` option (``transboat_gym.backends.BACKENDS``).
 BACKENDS = ("sim", "hardware")
@@ -85,8 +145,13 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
         options, self.render_mode = _split_render_mode(
             kwargs, self.options, self.metadata["render_modes"]
         )
+        mode, steps = _split_obs_mode(options, self.core_class)
         self.core = self.core_class(1, **options)
-        self.observation_space, self.action_space = self.core.spaces()
+        self._observer = _Observer(self.core, mode, steps)
+        #: The boat and the task as a controller may know them (``envs.spec.BoatSpec``).
+        self.boat_spec: BoatSpec = self._observer.spec()
+        task_space, self.action_space = self.core.spaces()
+        self.observation_space = self._observer.space(task_space)
         self._renderer: Any = None
         self._rngs: list[np.random.Generator] = []
         self.backend: Any = None
@@ -110,7 +175,7 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
             reject_unknown(options, (), "reset option")
         self._rngs = [self.np_random]
         self.core.reset_envs(np.zeros(1, dtype=np.int64), self._rngs)
-        return self.core.obs[0].astype(np.float32), self.core.info(0)
+        return self._observer.one(0), self.core.info(0)
 
     def step(self, action: Any):
         if not self._rngs:
@@ -118,7 +183,7 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
         core = self.core
         core.step(action, self._rngs, None)
         return (
-            core.obs[0].astype(np.float32),
+            self._observer.one(0),
             float(core.reward[0]),
             bool(core.terminated[0]),
             False,
@@ -182,6 +247,7 @@ class CoreVectorEnv(gym.vector.VectorEnv):
         options, self.render_mode = _split_render_mode(
             kwargs, self.options, self.metadata["render_modes"]
         )
+        obs_mode, ref_steps = _split_obs_mode(options, self.core_class)
         mode = next((k for k, v in _AUTORESET.items() if v is autoreset_mode), autoreset_mode)
         if mode not in _AUTORESET:
             raise ValueError(
@@ -194,7 +260,11 @@ class CoreVectorEnv(gym.vector.VectorEnv):
         self.max_episode_steps = parse_positive(steps, "max_episode_steps", "steps", integer=True)
         self.core = self.core_class(num_envs, **options)
         self.num_envs = self.core.n
-        self.single_observation_space, self.single_action_space = self.core.spaces()
+        self._observer = _Observer(self.core, obs_mode, ref_steps)
+        #: The boat and the task as a controller may know them (``envs.spec.BoatSpec``).
+        self.boat_spec: BoatSpec = self._observer.spec()
+        task_space, self.single_action_space = self.core.spaces()
+        self.single_observation_space = self._observer.space(task_space)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs: list[np.random.Generator] = []
@@ -220,7 +290,7 @@ class CoreVectorEnv(gym.vector.VectorEnv):
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
         self.core.reset_envs(self._all, self._rngs)
         self._done[:] = False
-        return self.core.obs.astype(np.float32), self.core.infos()
+        return self._observer.rows(), self.core.infos()
 
     def step(self, actions: Any):
         if not self._rngs:
@@ -235,11 +305,11 @@ class CoreVectorEnv(gym.vector.VectorEnv):
             infos = core.infos()
             if done.any():
                 idx = np.flatnonzero(done)
-                final_obs = core.obs[idx].astype(np.float32)
+                final_obs = self._observer.rows(idx)
                 core.reset_envs(idx, [self._rngs[i] for i in idx])
                 infos["final_obs"] = final_obs
                 infos["final_index"] = idx
-            return core.obs.astype(np.float32), reward, terminated, truncated, infos
+            return self._observer.rows(), reward, terminated, truncated, infos
         if self._done.any():
             idx = np.flatnonzero(self._done)
             core.reset_envs(idx, [self._rngs[i] for i in idx])
@@ -247,7 +317,12 @@ class CoreVectorEnv(gym.vector.VectorEnv):
             terminated[idx] = False
             truncated[idx] = False
         self._done = terminated | truncated
-        return core.obs.astype(np.float32), reward, terminated, truncated, core.infos()
+        return self._observer.rows(), reward, terminated, truncated, core.infos()
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """``name`` of each env, as Gymnasium's sync and async vector envs give it (the envs of
+        one native vector env share their attributes, e.g. ``boat_spec``)."""
+        return (getattr(self, name),) * self.num_envs
 
     def render(self):
         """The first env's frame (``rgb_array``)."""

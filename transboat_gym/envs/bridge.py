@@ -28,6 +28,7 @@ from ..tasks.references import POOL_HALF_SIZE_M
 from .actions import check_action_batch
 from .base import CoreEnv, CoreVectorEnv
 from .boats import BoatBatch
+from .spec import BoatSpec, ObsMode, describe
 
 __all__ = ["BridgeCore", "BridgeEnv", "BridgeVectorEnv"]
 
@@ -35,7 +36,7 @@ DEFAULT_MAX_EPISODE_STEPS = 6000
 _HULL_HALF0 = mechanism.CONTRACTED_BOAT_LENGTH_M / 2
 _OPTIONS = (
     "form", "sea_state", "fidelity", "dt", "params", "randomize", "n_blocks", "design", "block",
-    "docking", "reward_weights",
+    "docking", "reward_weights", "obs_mode",
 )  # fmt: skip
 _NO_THRUST = np.zeros((4, 1))
 _NO_EXPANSION = np.zeros(1)
@@ -143,6 +144,17 @@ class BridgeCore(BoatBatch):
         self.obs_high = task.OBS_HIGH.astype(np.float64)
 
     # ------------------------------------------------------------------ reset and step
+    def boat_spec(self, mode: ObsMode, reference_steps: int) -> BoatSpec:
+        """The static description (``envs.spec.BoatSpec``): the bridge's design, its blocks,
+        their slots ``(n_blocks, 3)`` ``[x, y, psi]`` and the docking system."""
+        geometry = {
+            "design": self.design,
+            "block": self.block,
+            "slots": self.slots.copy(),
+            "docking": self.docking,
+        }
+        return describe(self, "bridge", task.BRIDGE_OBS, mode, 0, geometry)
+
     def reset_envs(self, idx: np.ndarray, rngs: list[np.random.Generator]) -> None:
         """Reset envs ``idx``, each drawing from its own generator (same draws as a single env).
 
@@ -356,7 +368,9 @@ class BridgeEnv(CoreEnv):
     ``tasks.bridge.BridgeDesign`` (bridge origin and heading, pickup pose, attachment
     tolerances, start); ``block``: a ``tasks.bridge.BlockParams``; ``docking``: a
     ``tasks.docking.DockingParams`` (only the docking system's fields: interface, envelope,
-    magnet); ``reward_weights``: a ``tasks.bridge.BridgeWeights``.
+    magnet); ``reward_weights``: a ``tasks.bridge.BridgeWeights``; ``obs_mode``: ``task`` (the
+    Box above) or ``controller`` (a Dict of it and the measured state, clock and expansion,
+    ``transboat_gym.envs.spec``).
 
     Info (SI): ``blocks_placed``, ``placement_error_m`` (mean distance of the placed blocks from
     their slots, 0 with none), ``carrying``, ``docked``, ``magnet_on``, ``is_success``,

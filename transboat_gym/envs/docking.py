@@ -24,6 +24,7 @@ from ..tasks.references import POOL_HALF_SIZE_M
 from .actions import check_action_batch
 from .base import CoreEnv, CoreVectorEnv
 from .boats import BoatBatch
+from .spec import BoatSpec, ObsMode, describe
 
 __all__ = ["DockingCore", "DockingEnv", "DockingVectorEnv"]
 
@@ -31,7 +32,7 @@ DEFAULT_MAX_EPISODE_STEPS = 3000
 _HULL_HALF0 = mechanism.CONTRACTED_BOAT_LENGTH_M / 2
 _OPTIONS = (
     "form", "sea_state", "fidelity", "dt", "params", "randomize", "attitude", "docking",
-    "reward_weights",
+    "reward_weights", "obs_mode",
 )  # fmt: skip
 _GEOM = ("gap_m", "lateral_offset_m", "closing_speed_mps", "vertical_offset_m")
 _GEOM_COLS = (0, 1, 4, 5)  # of tasks.docking.docking_observe's geom; 2, 3: cos, sin of the yaw
@@ -91,6 +92,10 @@ class DockingCore(BoatBatch):
         self._closing0 = np.zeros(n)
         self.obs_low = task.OBS_LOW.astype(np.float64)
         self.obs_high = task.OBS_HIGH.astype(np.float64)
+
+    def boat_spec(self, mode: ObsMode, reference_steps: int) -> BoatSpec:
+        """The static description (``envs.spec.BoatSpec``): the dock's geometry."""
+        return describe(self, "docking", task.DOCKING_OBS, mode, 0, {"docking": self.docking})
 
     def waypoints(self, i: int) -> np.ndarray:
         """R0, R1, R2 ``(3, 3)`` ``[x, y, psi]`` of env ``i`` at its current expansion."""
@@ -277,7 +282,8 @@ class DockingEnv(CoreEnv):
     paper model too (True; False keeps them 0 there and halves the step's cost; they are always
     on with waves or ``fidelity="realistic"``); ``docking``: a ``tasks.docking.DockingParams``
     (dock pose, damper envelope, magnet, contact, start distribution); ``reward_weights``: a
-    ``tasks.docking.DockingWeights``.
+    ``tasks.docking.DockingWeights``; ``obs_mode``: ``task`` (the Box above) or ``controller``
+    (a Dict of it and the measured state, clock and expansion, ``transboat_gym.envs.spec``).
 
     Info: ``docked``, ``retries``, ``phase`` (0 to R1, 1 to R2, 2 docked), ``magnet_on``,
     ``time_s``, ``q``, ``thrust_n``, ``expansion_m``, ``roll_rad``, ``pitch_rad``, ``gap_m``,

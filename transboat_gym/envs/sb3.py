@@ -71,8 +71,11 @@ class TransBoatVecEnv(VecEnv):
         done = terminated | truncated
         infos = self._split(info, truncated)
         if "final_obs" in info:
+            final = info["final_obs"]
             for j, i in enumerate(info["final_index"]):
-                infos[i]["terminal_observation"] = info["final_obs"][j]
+                infos[i]["terminal_observation"] = (
+                    {k: v[j] for k, v in final.items()} if isinstance(final, dict) else final[j]
+                )
         return obs, reward.astype(np.float32), done, infos
 
     def _split(self, info: dict[str, Any], truncated: np.ndarray) -> list[dict[str, Any]]:

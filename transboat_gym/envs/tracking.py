@@ -19,6 +19,7 @@ from ..tasks import tracking as task
 from .base import CoreEnv, CoreVectorEnv
 from .boats import BoatBatch
 from .options import parse_positive
+from .spec import BoatSpec, ObsMode, describe
 
 __all__ = ["TrackingCore", "TrackingEnv", "TrackingVectorEnv"]
 
@@ -26,7 +27,7 @@ DEFAULT_MAX_EPISODE_STEPS = 1000
 _RANDOM_PATH_POINTS = 128
 _OPTIONS = (
     "trajectory", "form", "sea_state", "fidelity", "dt", "params", "randomize", "speed_mps",
-    "reset_noise_m", "reward_weights",
+    "reset_noise_m", "reward_weights", "obs_mode", "reference_steps",
 )  # fmt: skip
 
 
@@ -93,6 +94,16 @@ class TrackingCore(BoatBatch):
         self.err = np.zeros(n)
         self.obs_low = task.OBS_LOW.astype(np.float64)
         self.obs_high = task.OBS_HIGH.astype(np.float64)
+
+    #: the controller observation carries a reference window (``envs.spec``)
+    has_reference = True
+
+    def boat_spec(self, mode: ObsMode, reference_steps: int) -> BoatSpec:
+        """The static description (``envs.spec.BoatSpec``); the path when it is fixed."""
+        path = None if self.random_paths else self.reference(0)
+        return describe(
+            self, "tracking", task.TRACKING_OBS, mode, reference_steps, {"reference": path}
+        )
 
     def reference(self, i: int) -> refs.Reference:
         ref = self.bank.refs[self.slot[i]]
@@ -207,7 +218,10 @@ class TrackingEnv(CoreEnv):
     ``form``: ``contracted | expanded | free`` or an expansion in m; ``sea_state``: ``calm``;
     ``fidelity``: ``paper``; ``dt``: control step [s] (0.1); ``params``: Table II or a JSON
     path; ``randomize``: relative scale of per-episode parameter randomisation (0);
-    ``speed_mps``: reference speed (0.15); ``reset_noise_m`` (0.25); ``reward_weights``.
+    ``speed_mps``: reference speed (0.15); ``reset_noise_m`` (0.25); ``reward_weights``;
+    ``obs_mode``: ``task`` (the Box above) or ``controller`` (a Dict of it and the measured state,
+    clock, expansion and the reference window, ``transboat_gym.envs.spec``); ``reference_steps``:
+    the controller observation's window ``K`` (20 control steps).
 
     ## Version History
     * v0: initial release.
