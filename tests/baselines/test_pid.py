@@ -76,7 +76,7 @@ def test_gains_follow_table_iii_and_interpolate_in_l():
 
 
 def fake_obs(env, err=(0.0, 0.0), epsi=0.0, nu=(0.0, 0.0, 0.0), l=0.0):
-    n_act = env.unwrapped.core.n_act
+    n_act = env.get_wrapper_attr("boat_spec").n_act
     obs = np.zeros(len(TRACKING_OBS) + n_act)
     obs[0:2] = err
     obs[2], obs[3] = np.sin(epsi), np.cos(epsi)
@@ -87,12 +87,12 @@ def fake_obs(env, err=(0.0, 0.0), epsi=0.0, nu=(0.0, 0.0, 0.0), l=0.0):
 
 def test_pid_law_allocation_and_normalisation():
     env = gym.make(ID)
-    core = env.unwrapped.core
+    boat = env.get_wrapper_attr("boat_spec")
     pid = PID(env, gains=PIDGains(kp=(10.0, 20.0, 5.0), ki=(0.0, 0.0, 0.0), kd=(3.0, 4.0, 2.0)))
     obs = fake_obs(env, err=(0.3, -0.2), epsi=0.1, nu=(0.1, 0.05, -0.2))
     a, _ = pid.predict(obs)
-    f = np.where(a >= 0, a * core.f_pos, a * core.f_neg)
-    tau = body_forces(f, core.params.lever_arm(0.0))
+    f = np.where(a >= 0, a * boat.f_pos, a * boat.f_neg)
+    tau = body_forces(f, boat.params.lever_arm(0.0))
     want = [10 * 0.3 + 3 * -0.1, 20 * -0.2 + 4 * -0.05, 5 * 0.1 + 2 * 0.2]
     np.testing.assert_allclose(tau, want, rtol=1e-6)  # float32 actions
 
@@ -100,14 +100,14 @@ def test_pid_law_allocation_and_normalisation():
 @pytest.mark.parametrize("saturation", ["clip", "scale"])
 def test_saturation_keeps_thrust_in_limits(saturation):
     env = gym.make(ID)
-    core = env.unwrapped.core
+    boat = env.get_wrapper_attr("boat_spec")
     pid = PID(env, saturation=saturation)
     obs = fake_obs(env, err=(2.0, 1.0), epsi=0.5)
     a, _ = pid.predict(obs)
     assert a.dtype == np.float32 and np.abs(a).max() <= 1.0 and np.abs(a).max() == 1.0
     if saturation == "scale":  # tau keeps its direction
-        f = np.where(a >= 0, a * core.f_pos, a * core.f_neg)
-        tau = body_forces(f, core.params.lever_arm(0.0))
+        f = np.where(a >= 0, a * boat.f_pos, a * boat.f_neg)
+        tau = body_forces(f, boat.params.lever_arm(0.0))
         k = form_gains("contracted").kp
         want = np.array([k[0] * 2.0, k[1] * 1.0, k[2] * 0.5])
         np.testing.assert_allclose(
@@ -118,7 +118,7 @@ def test_saturation_keeps_thrust_in_limits(saturation):
 def test_anti_windup_freezes_a_saturated_axis():
     env = gym.make(ID)
     pid = PID(env)
-    dt = env.unwrapped.core.dt
+    dt = env.get_wrapper_attr("boat_spec").dt
     _, s = pid.predict(fake_obs(env, err=(2.0, 0.0)))  # X far beyond the thrusters
     assert s[0, 0] == 0.0
     _, s = pid.predict(fake_obs(env, err=(0.01, -0.02), epsi=0.01))  # linear range
