@@ -13,7 +13,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from transboat_gym.envs.bridge import BridgeEnv, BridgeVectorEnv
-from transboat_gym.tasks.bridge import BRIDGE_TERMS, BlockParams, BridgeDesign
+from transboat_gym.tasks.blocks import BlockParams
+from transboat_gym.tasks.bridge import BRIDGE_TERMS
+from transboat_gym.tasks.bridge_design import BridgeDesign
 from transboat_gym.tasks.docking import DockingParams
 
 from .parity import assert_vector_equals_singles
@@ -341,8 +343,11 @@ def test_rgb_array_render():
         ({"sea_state": "stormy"}, "unknown sea_state 'stormy'"),
         ({"fidelity": "exact"}, "unknown fidelity 'exact'; valid ones are"),
         ({"dt": 0.0}, "dt must be a positive number"),
-        ({"block": "foam"}, "block must be a transboat_gym.tasks.bridge.BlockParams"),
-        ({"design": {"n_blocks": 3}}, "design must be a transboat_gym.tasks.bridge.BridgeDesign"),
+        ({"block": "foam"}, "block must be a transboat_gym.tasks.blocks.BlockParams"),
+        (
+            {"design": {"n_blocks": 3}},
+            "design must be a transboat_gym.tasks.bridge_design.BridgeDesign",
+        ),
         ({"docking": 1}, "docking must be a transboat_gym.tasks.docking.DockingParams"),
         ({"design": BridgeDesign(start_x_m=2.3)}, "put the hull at the pool wall"),
     ],

@@ -10,7 +10,7 @@ import pytest
 from transboat_gym.multiagent import contact
 from transboat_gym.multiagent.contact import ContactParams
 from transboat_gym.multiagent.core import ConstructionCore
-from transboat_gym.tasks.bridge import BlockParams
+from transboat_gym.tasks.blocks import BlockParams
 
 #: the stated bound: the projection's slop plus 1 mm
 MAX_DEPTH_M = ContactParams().slop_m + 0.001

@@ -6,12 +6,13 @@ import numpy as np
 
 from transboat_gym.multiagent import kernels as mk
 from transboat_gym.multiagent.core import ConstructionCore
-from transboat_gym.tasks import bridge as task
+from transboat_gym.tasks import pickup
 
 
 def test_nearest_free_block_is_the_one_pickup_gives_bit_for_bit():
-    """``_free_faces``/``_nearest_free`` repeat ``tasks.bridge._pickup``'s arithmetic (once per
-    call instead of once per boat and block); held equal on random scenes, some blocks taken."""
+    """``_free_faces``/``_nearest_free`` take ``tasks.pickup.pickup_geometry``'s face centre and
+    interface (once per call instead of once per boat and block); held equal on random scenes,
+    some blocks taken."""
     core = ConstructionCore(4, 6, "bridge")
     core.reset(np.random.default_rng(0))
     rng = np.random.default_rng(1)
@@ -33,7 +34,7 @@ def test_nearest_free_block_is_the_one_pickup_gives_bit_for_bit():
             for j in range(M):
                 if carrier[j] >= 0 or slot_of[j] >= 0:
                     continue
-                out = task._pickup(*q[:6, i], 0.0, 0.0, l[i], qb, j, core._P, core._D)
+                out = pickup.pickup_geometry(*q[:6, i], 0.0, 0.0, l[i], qb, j, core._P, core._D)
                 ix, iy, fx, fy = out[7:11]
                 assert (faces[0, j], faces[1, j]) == (fx, fy)
                 d = (fx - ix) ** 2 + (fy - iy) ** 2

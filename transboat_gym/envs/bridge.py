@@ -19,15 +19,18 @@ from typing import Any
 import numpy as np
 
 from ..dynamics import kernels, mechanism
-from ..dynamics.params import HYDRO_NAMES, TransBoatParams, load_params
+from ..dynamics.params import HYDRO_NAMES, load_params
 from ..dynamics.waves import HULL
 from ..render.scene import BlockView, Scene
 from ..tasks import bridge as task
+from ..tasks.blocks import BlockParams, at_least_quadratic, carry_delta
+from ..tasks.bridge_design import BridgeDesign, pack
 from ..tasks.docking import DockingParams
 from ..tasks.references import POOL_HALF_SIZE_M
 from .actions import check_action_batch
 from .base import CoreEnv, CoreVectorEnv
 from .boats import BoatBatch
+from .options import parse_instance
 
 __all__ = ["BridgeCore", "BridgeEnv", "BridgeVectorEnv"]
 
@@ -42,27 +45,6 @@ _NO_EXPANSION = np.zeros(1)
 _NO_CURRENT = np.zeros((2, 1))
 
 
-def _quadratic(params: TransBoatParams) -> TransBoatParams:
-    """``params`` with every polynomial at least quadratic (leading zeros: the same functions),
-    the order a carried block's parallel-axis terms need."""
-    short = {k: getattr(params, k) for k in HYDRO_NAMES if getattr(params, k).shape[-1] < 3}
-    if not short:
-        return params
-    return params.replace(
-        **{k: np.concatenate([np.zeros((*c.shape[:-1], 3 - c.shape[-1])), c], axis=-1)
-           for k, c in short.items()}
-    )  # fmt: skip
-
-
-def _typed(value: Any, kind: type, name: str) -> Any:
-    value = kind() if value is None else value
-    if not isinstance(value, kind):
-        raise ValueError(
-            f"{name} must be a {kind.__module__}.{kind.__name__}, got {type(value).__name__}"
-        )
-    return value
-
-
 class BridgeCore(BoatBatch):
     """``N`` bridge-building boats and their blocks as structure-of-arrays; no gymnasium here
     beyond the arrays.
@@ -75,24 +57,24 @@ class BridgeCore(BoatBatch):
         num_envs: int,
         *,
         n_blocks: int | None = None,
-        design: task.BridgeDesign | None = None,
-        block: task.BlockParams | None = None,
+        design: BridgeDesign | None = None,
+        block: BlockParams | None = None,
         docking: DockingParams | None = None,
         reward_weights: task.BridgeWeights | None = None,
         params: Any = None,
         **boat_options: Any,
     ) -> None:
         super().__init__(
-            num_envs, extra_actions=("magnet",), params=_quadratic(load_params(params)),
+            num_envs, extra_actions=("magnet",), params=at_least_quadratic(load_params(params)),
             **boat_options,
         )  # fmt: skip
-        design = _typed(design, task.BridgeDesign, "design")
+        design = parse_instance(design, BridgeDesign, "design")
         if n_blocks is not None:
             design = dataclasses.replace(design, n_blocks=n_blocks)
-        self.design: task.BridgeDesign = design
-        self.block: task.BlockParams = _typed(block, task.BlockParams, "block")
-        self.docking: DockingParams = _typed(docking, DockingParams, "docking")
-        self.weights: task.BridgeWeights = _typed(
+        self.design: BridgeDesign = design
+        self.block: BlockParams = parse_instance(block, BlockParams, "block")
+        self.docking: DockingParams = parse_instance(docking, DockingParams, "docking")
+        self.weights: task.BridgeWeights = parse_instance(
             reward_weights, task.BridgeWeights, "reward_weights"
         )
         design.check_fits(self.block, POOL_HALF_SIZE_M)
@@ -106,14 +88,14 @@ class BridgeCore(BoatBatch):
         self.slots = np.ascontiguousarray(design.slots(self.block))
         self._w = self.weights.as_array()
         self._P = self.docking.pack(self.L0, HULL.outrigger_radial_m / 2)
-        self._D = task.pack(design, self.block, POOL_HALF_SIZE_M, _HULL_HALF0, self.L0)
+        self._D = pack(design, self.block, POOL_HALF_SIZE_M, _HULL_HALF0, self.L0)
         self.mag_col = self.n_act - 1
         self.n_obs = len(task.BRIDGE_OBS) + self.n_act
 
         n = self.n
         k = self.coef.shape[2]
         carry0 = self.L0 + self.docking.interface_offset_m + self.block.width_m / 2
-        self._delta = task.carry_delta(self.block, carry0, k)
+        self._delta = carry_delta(self.block, carry0, k)
         # per-env coefficients: the boat's own (base) plus a carried block's (delta)
         self._coef_base = np.array(np.broadcast_to(self.coef, (n, 6, k)))
         self.coef = self._coef_base.copy()
@@ -353,8 +335,8 @@ class BridgeEnv(CoreEnv):
     ``fidelity``: ``paper | realistic``; ``dt``: control step [s] (0.1); ``params``: Table II
     or a JSON path; ``randomize``: relative scale of per-episode boat parameter randomisation
     (0); ``n_blocks``: blocks in the bridge (``design``'s, 6); ``design``: a
-    ``tasks.bridge.BridgeDesign`` (bridge origin and heading, pickup pose, attachment
-    tolerances, start); ``block``: a ``tasks.bridge.BlockParams``; ``docking``: a
+    ``tasks.bridge_design.BridgeDesign`` (bridge origin and heading, pickup pose, attachment
+    tolerances, start); ``block``: a ``tasks.blocks.BlockParams``; ``docking``: a
     ``tasks.docking.DockingParams`` (only the docking system's fields: interface, envelope,
     magnet); ``reward_weights``: a ``tasks.bridge.BridgeWeights``.
 

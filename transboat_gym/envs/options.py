@@ -14,7 +14,15 @@ import numpy as np
 
 from ..dynamics.params import PAPER_PARAMS
 
-__all__ = ["Fidelity", "Form", "FormSpec", "parse_fidelity", "parse_form", "parse_positive"]
+__all__ = [
+    "Fidelity",
+    "Form",
+    "FormSpec",
+    "parse_fidelity",
+    "parse_form",
+    "parse_instance",
+    "parse_positive",
+]
 
 
 class Form(str, enum.Enum):
@@ -90,3 +98,14 @@ def parse_positive(value: Any, name: str, unit: str, integer: bool = False) -> A
         kind = "integer" if integer else "number"
         raise ValueError(f"{name} must be a positive {kind} ({unit}), got {value!r}")
     return int(v) if integer else v
+
+
+def parse_instance(value: Any, kind: type, name: str) -> Any:
+    """``value`` if it is a ``kind`` (a frozen parameter dataclass), ``kind()`` if it is
+    ``None``; else a ``ValueError`` naming the option ``name`` and the class it must be."""
+    value = kind() if value is None else value
+    if not isinstance(value, kind):
+        raise ValueError(
+            f"{name} must be a {kind.__module__}.{kind.__name__}, got {type(value).__name__}"
+        )
+    return value

@@ -22,8 +22,10 @@ from ..dynamics.params import load_params
 from ..dynamics.waves import HULL
 from ..envs.actions import check_action_batch, decode_actions, servo_expansion
 from ..envs.boats import BoatBatch
-from ..envs.bridge import _quadratic, _typed
+from ..envs.options import parse_instance
 from ..tasks import bridge as task
+from ..tasks.blocks import BlockParams, at_least_quadratic, carry_delta
+from ..tasks.bridge_design import BridgeDesign, pack
 from ..tasks.docking import DockingParams
 from ..tasks.references import POOL_HALF_SIZE_M
 from . import kernels as mk
@@ -66,7 +68,7 @@ class ConstructionCore:
         dt: float = 0.1,
         params: Any = None,
         design: ConstructionDesign | None = None,
-        block: task.BlockParams | None = None,
+        block: BlockParams | None = None,
         docking: DockingParams | None = None,
         reward_weights: task.BridgeWeights | None = None,
         contact: ContactParams | None = None,
@@ -78,16 +80,16 @@ class ConstructionCore:
         self.layout: Layout = parse_layout(layout)
         self.n_near_boats = _count(n_near_boats, "n_near_boats", 0, 7)
         self.n_near_blocks = _count(n_near_blocks, "n_near_blocks", 0, 32)
-        self.design: ConstructionDesign = _typed(design, ConstructionDesign, "design")
-        self.block: task.BlockParams = _typed(block, task.BlockParams, "block")
-        self.docking: DockingParams = _typed(docking, DockingParams, "docking")
-        self.weights: task.BridgeWeights = _typed(
+        self.design: ConstructionDesign = parse_instance(design, ConstructionDesign, "design")
+        self.block: BlockParams = parse_instance(block, BlockParams, "block")
+        self.docking: DockingParams = parse_instance(docking, DockingParams, "docking")
+        self.weights: task.BridgeWeights = parse_instance(
             reward_weights, task.BridgeWeights, "reward_weights"
         )
-        self.contact: ContactParams = _typed(contact, ContactParams, "contact")
+        self.contact: ContactParams = parse_instance(contact, ContactParams, "contact")
         # the boats' options, parsed and checked by the single envs' own code
         self.boats = BoatBatch(
-            K, form=form, dt=dt, params=_quadratic(load_params(params)),
+            K, form=form, dt=dt, params=at_least_quadratic(load_params(params)),
             extra_actions=("magnet",),
         )  # fmt: skip
         bb = self.boats
@@ -111,19 +113,19 @@ class ConstructionCore:
                 "form, another design)"
             )
         self.spots = spots[:K]
-        bridge_design = task.BridgeDesign(
+        bridge_design = BridgeDesign(
             n_blocks=M, attach_tolerance_m=d.attach_tolerance_m,
             attach_tolerance_rad=d.attach_tolerance_rad, pickup_x_m=float(self.depot[0, 0]),
             pickup_y_m=float(self.depot[0, 1]), pickup_heading_rad=float(self.depot[0, 2]),
         )  # fmt: skip
         self._P = self.docking.pack(self.L0, HULL.outrigger_radial_m / 2)
-        self._D = task.pack(bridge_design, self.block, POOL_HALF_SIZE_M, _HULL_HALF0, self.L0)
+        self._D = pack(bridge_design, self.block, POOL_HALF_SIZE_M, _HULL_HALF0, self.L0)
         self._w = self.weights.as_array()
         self._cp = self.contact.pack(POOL_HALF_SIZE_M)
 
         kc = bb.coef.shape[2]
         carry0 = self.L0 + self.docking.interface_offset_m + self.block.width_m / 2
-        self._delta = task.carry_delta(self.block, carry0, kc)
+        self._delta = carry_delta(self.block, carry0, kc)
         self._base = np.array(np.broadcast_to(bb.coef, (K, 6, kc)))
         self.coef = np.zeros((self.B, 6, kc))
         self.coef[K:, :, -1] = self.block.coefficients()[0, :, 0]

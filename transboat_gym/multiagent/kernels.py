@@ -1,15 +1,17 @@
 """The construction task as batched numba kernels over one lane array ``q (6, K + M)``: boats in
 lanes ``0 .. K-1``, blocks in lanes ``K .. K+M-1``.
 
-The single-boat bridge task's pieces (``tasks.bridge``: the interface against a block's face,
-capture, the carried block's pose, the wall, the packed array ``D``; ``tasks.docking``: the
-magnet's pull and the capture envelope) are called here on one boat lane and one block lane
-(numpy views of one column), so the rules are those of ``Bridge-v0``. What is new: any boat may
-take any free block (one boat per block), slots are filled in row order (``pred``), the
-placement terms are the team's, and the observation lists the nearest boats and blocks.
+The single-boat bridge task's pieces (``tasks.pickup``: the interface against a block's face,
+the magnet's wrench, capture, the carried block's pose and drag, the wall;
+``tasks.bridge_design``: the packed array ``D``; ``tasks.docking``: the capture envelope) are
+called here on one boat lane and one block lane (numpy views of one column), so the rules are
+those of ``Bridge-v0``. What is new: any boat may take any free block (one boat per block), slots
+are filled in row order (``pred``), the placement terms are the team's, and the observation
+lists the nearest boats and blocks.
 
-After editing ``tasks/bridge.py`` or ``tasks/docking.py``, touch this file (numba caches a
-kernel keyed on its own file only; their functions are inlined here).
+After editing ``tasks/pickup.py``, ``tasks/bridge_design.py``, ``tasks/bridge.py`` or
+``tasks/docking.py``, touch this file (numba caches a kernel keyed on its own file only; their
+functions are inlined here).
 """
 
 from __future__ import annotations
@@ -20,6 +22,16 @@ import numpy as np
 from numba import njit
 
 from ..tasks.bridge import (
+    COLLISION,
+    EFFORT,
+    PICKUP,
+    PLACEMENT,
+    PLACEMENT_ERROR,
+    PROGRESS,
+    WALL,
+    thruster_power,
+)
+from ..tasks.bridge_design import (
     HALF_L,
     HALF_W,
     HULL_HALF0,
@@ -28,22 +40,32 @@ from ..tasks.bridge import (
     POOL_HALF,
     TOL_POS,
     TOL_YAW,
-    _capture,
-    _carry_pose,
-    _horner,
-    _keep_in_pool,
-    _pickup,
-    _set_coef,
-    _wrap_half,
+    wrap_half,
+)
+from ..tasks.docking import capture_ok
+from ..tasks.pickup import (
+    capture,
     carried_block_drag,
+    carry_pose,
+    face_centre,
+    horner,
+    interface_point,
+    keep_in_pool,
     magnet_wrench,
-    thruster_power,
-)  # fmt: skip
-from ..tasks.docking import ARM0, HEIGHT, capture_ok
+    pickup_geometry,
+    set_carry_coefficients,
+)
 
 __all__ = [
     "N_TERMS",
     "TERMS",
+    "TERM_COLLISION",
+    "TERM_EFFORT",
+    "TERM_PICKUP",
+    "TERM_PLACEMENT",
+    "TERM_PLACEMENT_ERROR",
+    "TERM_PROGRESS",
+    "TERM_WALL",
     "construction_forces",
     "construction_observe",
     "construction_transition",
@@ -56,32 +78,31 @@ TERMS: tuple[str, ...] = (
     "placement", "placement_error", "progress", "pickup", "effort", "collision", "wall",
 )  # fmt: skip
 N_TERMS = len(TERMS)
+#: Indices of the terms in ``terms (K, N_TERMS)`` (the weights keep ``BridgeWeights``' order:
+#: ``tasks.bridge.PROGRESS`` ...).
+(TERM_PLACEMENT, TERM_PLACEMENT_ERROR, TERM_PROGRESS, TERM_PICKUP, TERM_EFFORT, TERM_COLLISION,
+ TERM_WALL) = range(N_TERMS)  # fmt: skip
 _N_BOAT_FEATURES = 8  # present, dx, dy, sin dpsi, cos dpsi, du, dv, l
 _N_BLOCK_FEATURES = 7  # present, dx, dy, sin dpsi, cos dpsi, carried, placed
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _free_faces(q, K, carrier, slot_of, D, faces):
-    """The docking-face centres ``faces (2, M)`` (pool frame) of the free blocks: once per kernel
-    call, not once per boat and block. ``tasks.bridge._pickup``'s operations exactly, so that
-    the nearest block is the one it gives, bit for bit (keep the two in step)."""
+    """Writes the docking-face centres ``faces (2, M)`` (pool frame) of the free blocks: once
+    per kernel call, not once per boat and block; ``tasks.pickup.face_centre``, as
+    ``pickup_geometry`` takes it, so the nearest block is the one it gives, bit for bit."""
     for j in range(faces.shape[1]):
         if carrier[j] >= 0 or slot_of[j] >= 0:
             continue
         b = K + j
-        nx, ny = -math.sin(q[2, b]), math.cos(q[2, b])
-        faces[0, j], faces[1, j] = q[0, b] + D[HALF_W] * nx, q[1, b] + D[HALF_W] * ny
+        faces[0, j], faces[1, j], _, _ = face_centre(q[0, b], q[1, b], q[2, b], D)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _nearest_free(q, i, l, carrier, slot_of, faces, P):
     """The free block whose face centre (``faces``, :func:`_free_faces`) is nearest boat
-    ``i``'s interface (-1: none). The interface with ``_pickup``'s operations at zero roll."""
-    psi = q[2, i]
-    c, s = math.cos(psi), math.sin(psi)
-    a = l[i] + P[ARM0]
-    hy = P[HEIGHT] * math.sin(0.0)
-    ix, iy = q[0, i] + (c * a - s * hy), q[1, i] + (s * a + c * hy)
+    ``i``'s interface (``tasks.pickup.interface_point`` at zero roll; -1: none)."""
+    ix, iy, _, _, _, _ = interface_point(q[0, i], q[1, i], q[2, i], 0.0, l[i], P)
     best, bj = 1e300, -1
     for j in range(faces.shape[1]):
         if carrier[j] >= 0 or slot_of[j] >= 0:
@@ -132,20 +153,21 @@ def _target(q, i, K, M, l, carried, carrier, slot_of, faces, fillable, n_fillabl
         if k < 0:
             return -1, 0.0, 0.0, 0.0, 0.0, j
         dx, dy = slots[k, 0] - q[0, K + j], slots[k, 1] - q[1, K + j]
-        e = _wrap_half(q[2, i] + 0.5 * math.pi - slots[k, 2])
+        e = wrap_half(q[2, i] + 0.5 * math.pi - slots[k, 2])
         return 2 * (M * j + k) + 1, dx, dy, e, math.sqrt(dx * dx + dy * dy), j
     j = _nearest_free(q, i, l, carrier, slot_of, faces, P)
     if j < 0:
         return -1, 0.0, 0.0, 0.0, 0.0, -1
-    g = _pickup(q[0, i], q[1, i], q[2, i], q[3, i], q[4, i], q[5, i], 0.0, 0.0, l[i], q, K + j,
-                P, D)  # fmt: skip
+    g = pickup_geometry(q[0, i], q[1, i], q[2, i], q[3, i], q[4, i], q[5, i], 0.0, 0.0, l[i],
+                        q, K + j, P, D)  # fmt: skip
     dx, dy = g[9] - g[7], g[10] - g[8]
     return 2 * j, dx, dy, g[2], math.sqrt(dx * dx + dy * dy), j
 
 
 @njit(cache=True, error_model="numpy")
 def init_progress(q, l, K, carried, carrier, slot_of, filled, pred, slots, P, D, key, dist):
-    """The progress term's potential at a reset: each boat's target and distance to it."""
+    """The progress term's potential at a reset: writes each boat's target ``key (K,)`` and
+    its distance to it ``dist (K,)`` [m]."""
     M = q.shape[1] - K
     faces, fillable = np.empty((2, M)), np.empty(M, dtype=np.int64)
     _free_faces(q, K, carrier, slot_of, D, faces)
@@ -165,7 +187,8 @@ def construction_forces(
     ``tasks.bridge.bridge_forces``): the magnet's pull between a boat's interface and the face
     of the free block nearest it (``pick (K,)``, -1 if none), capped at ``2 mu d / dt^2``; a
     carried block's quadratic drag on its boat. ``closing0 (K,)``: the interface's closing speed
-    on that face before the step. Returns the number of bodies with a force."""
+    on that face before the step. Writes ``tau``, ``closing0`` and ``pick``; returns the number
+    of bodies with a force."""
     M = q.shape[1] - K
     tau[:, :] = 0.0
     forced = 0
@@ -188,14 +211,14 @@ def construction_forces(
             continue
         b = K + j
         psi = q[2, i]
-        g = _pickup(q[0, i], q[1, i], psi, q[3, i], q[4, i], q[5, i], 0.0, 0.0, l[i], q, b, P,
-                    D)  # fmt: skip
+        g = pickup_geometry(q[0, i], q[1, i], psi, q[3, i], q[4, i], q[5, i], 0.0, 0.0, l[i], q,
+                            b, P, D)  # fmt: skip
         gap, lat, e, a, hy, fx, fy = g[0], g[1], g[2], g[5], g[6], g[9], g[10]
         closing0[i] = g[3]
         if not action[i, mag_col] > 0.0 or math.cos(e) <= 0.0:
             continue
         w = magnet_wrench(
-            psi, gap, lat, a, hy, fx, fy, _horner(base, i, 0, l[i]), q[0, b], q[1, b], q[2, b],
+            psi, gap, lat, a, hy, fx, fy, horner(base, i, 0, l[i]), q[0, b], q[1, b], q[2, b],
             P, D, dt,
         )  # fmt: skip
         if w[0] == 0.0:
@@ -214,7 +237,8 @@ def construction_forces(
 def settle(q, l, K, carried, held, hold, slot_of, place_pose, coef, P, D, owner, inv):
     """After the physics step: fixed bodies back at their poses (a placed block, a boat docked
     to one), carried blocks rigid with their boats; the contact solver's ``owner (K + M,)`` and
-    inverse masses ``inv (3, K + M)`` (0 for a fixed body)."""
+    inverse masses ``inv (3, K + M)`` (0 for a fixed body). Writes ``q`` (those bodies),
+    ``owner`` and ``inv``."""
     B = q.shape[1]
     for b in range(B):
         owner[b] = b
@@ -233,11 +257,11 @@ def settle(q, l, K, carried, held, hold, slot_of, place_pose, coef, P, D, owner,
                 fixed = True
             lb = 0.0
         for a in range(3):
-            inv[a, b] = 0.0 if fixed else 1.0 / _horner(coef, b, a, lb)
+            inv[a, b] = 0.0 if fixed else 1.0 / horner(coef, b, a, lb)
     for i in range(K):
         j = carried[i]
         if j >= 0:
-            _carry_pose(q[:, i : i + 1], 0, l[i], q[:, K + j : K + j + 1], P, D)
+            carry_pose(q[:, i : i + 1], 0, l[i], q[:, K + j : K + j + 1], P, D)
             owner[K + j] = i
 
 
@@ -250,7 +274,10 @@ def construction_transition(
     """Release, capture, attachment, energy, reward terms ``terms (K, N_TERMS)`` and
     ``reward (K,)``, and ``wall_hit (K,)``, after the step and the contacts. The magnet command
     of the step captures or lets go at its end (``tasks.bridge.bridge_transition``'s rules).
-    Returns the number of filled slots."""
+    Writes ``q`` (a capture, a walled or placed block, a boat docked to it), ``carried,
+    carrier, held, hold, slot_of, filled, place_pose, place_err``, ``coef`` (a block taken or
+    let go), ``energy`` [J], ``d_last, key_last``, ``terms`` (indexed by ``TERM_PLACEMENT``
+    ...), ``reward`` and ``wall_hit``; returns the number of filled slots."""
     M = q.shape[1] - K
     for i in range(K):
         terms[i, :] = 0.0
@@ -261,17 +288,17 @@ def construction_transition(
         j = carried[i]
         if j >= 0 and not magnet_on:  # let go: the block floats on with its velocity
             carried[i], carrier[j] = -1, -1
-            _set_coef(coef, base, delta, i, False)
-            terms[i, 3] = -weights[1]
+            set_carry_coefficients(coef, base, delta, i, False)
+            terms[i, TERM_PICKUP] = -weights[PICKUP]
         elif j < 0 and magnet_on and not held[i] and pick[i] >= 0 and carrier[pick[i]] < 0:
             b = K + pick[i]
-            g = _pickup(q[0, i], q[1, i], q[2, i], q[3, i], q[4, i], q[5, i], 0.0, 0.0, l[i],
-                        q, b, P, D)  # fmt: skip
+            g = pickup_geometry(q[0, i], q[1, i], q[2, i], q[3, i], q[4, i], q[5, i], 0.0, 0.0,
+                                l[i], q, b, P, D)  # fmt: skip
             if capture_ok(True, g[0], g[1], math.cos(g[2]), closing0[i], g[4], P):
-                _capture(q[:, i : i + 1], 0, l[i], q[:, b : b + 1], base[i : i + 1], P, D)
+                capture(q[:, i : i + 1], 0, l[i], q[:, b : b + 1], base[i : i + 1], P, D)
                 carried[i], carrier[pick[i]] = pick[i], i
-                _set_coef(coef, base, delta, i, True)
-                terms[i, 3] = weights[1]
+                set_carry_coefficients(coef, base, delta, i, True)
+                terms[i, TERM_PICKUP] = weights[PICKUP]
     team_place = team_err = 0.0
     n_filled = 0
     fillable = np.empty(M, dtype=np.int64)
@@ -282,7 +309,7 @@ def construction_transition(
             n_filled += 1
             continue
         if carrier[j] < 0:
-            _keep_in_pool(q[:, b : b + 1], 0, D)
+            keep_in_pool(q[:, b : b + 1], 0, D)
         k = _open_slot(q[0, b], q[1, b], fillable, n_fillable, slots)
         if k < 0:
             continue
@@ -291,7 +318,7 @@ def construction_transition(
         along, across = c * ex + s * ey, -s * ex + c * ey
         if max(abs(along), abs(across)) > D[TOL_POS]:
             continue
-        if abs(_wrap_half(q[2, b] - slots[k, 2])) > D[TOL_YAW]:
+        if abs(wrap_half(q[2, b] - slots[k, 2])) > D[TOL_YAW]:
             continue
         # the permanent magnets close the gap along the row; the offset across it stays
         q[0, b], q[1, b] = q[0, b] - along * c, q[1, b] - along * s
@@ -301,16 +328,16 @@ def construction_transition(
         n_fillable = _fillable(filled, pred, fillable)
         place_err[j] = abs(across)
         n_filled += 1
-        team_place += weights[2]
-        team_err -= weights[3] * abs(across)
+        team_place += weights[PLACEMENT]
+        team_err -= weights[PLACEMENT_ERROR] * abs(across)
         i = carrier[j]
         if i >= 0:  # the boat stays docked to the block, now part of the structure
             carrier[j], carried[i], held[i] = -1, -1, True
-            _set_coef(coef, base, delta, i, False)
+            set_carry_coefficients(coef, base, delta, i, False)
             hold[0, i], hold[1, i], hold[2, i] = q[0, i], q[1, i], q[2, i]
             q[3, i] = q[4, i] = q[5, i] = 0.0
-            if terms[i, 3] < 0.0:  # let go into its slot: no drop
-                terms[i, 3] = 0.0
+            if terms[i, TERM_PICKUP] < 0.0:  # let go into its slot: no drop
+                terms[i, TERM_PICKUP] = 0.0
     n_thrust = 4
     faces = np.empty((2, M))
     _free_faces(q, K, carrier, slot_of, D, faces)
@@ -318,7 +345,9 @@ def construction_transition(
         energy[i] += dt * thruster_power(f, i, q[3, i], q[4, i], q[5, i], l[i] + D[L0])
         key, _, _, _, dist, _ = _target(q, i, K, M, l, carried, carrier, slot_of, faces,
                                         fillable, n_fillable, slots, P, D)  # fmt: skip
-        progress = weights[0] * (d_last[i] - dist) if key == key_last[i] and key >= 0 else 0.0
+        progress = (
+            weights[PROGRESS] * (d_last[i] - dist) if key == key_last[i] and key >= 0 else 0.0
+        )
         key_last[i], d_last[i] = key, dist
         effort = 0.0
         for a in range(n_thrust):
@@ -331,12 +360,12 @@ def construction_transition(
             lim = D[POOL_HALF] - math.sqrt(D[HALF_L] ** 2 + D[HALF_W] ** 2)
             wall = wall or abs(q[0, K + j]) > lim or abs(q[1, K + j]) > lim
         wall_hit[i] = wall and alive[i]
-        terms[i, 0] = team_place
-        terms[i, 1] = team_err
-        terms[i, 2] = progress if alive[i] else 0.0
-        terms[i, 4] = -weights[4] * effort / n_thrust
-        terms[i, 5] = -weights[5] if touched[i] > 0 and alive[i] else 0.0
-        terms[i, 6] = -weights[6] if wall_hit[i] else 0.0
+        terms[i, TERM_PLACEMENT] = team_place
+        terms[i, TERM_PLACEMENT_ERROR] = team_err
+        terms[i, TERM_PROGRESS] = progress if alive[i] else 0.0
+        terms[i, TERM_EFFORT] = -weights[EFFORT] * effort / n_thrust
+        terms[i, TERM_COLLISION] = -weights[COLLISION] if touched[i] > 0 and alive[i] else 0.0
+        terms[i, TERM_WALL] = -weights[WALL] if wall_hit[i] else 0.0
         total = 0.0
         for k in range(terms.shape[1]):
             total += terms[i, k]
@@ -352,7 +381,7 @@ def construction_observe(
     """Observation ``obs (K, O)``: ``tasks.bridge``'s 18 entries (the target, velocities, the
     target block, flags), the last action, then the nearest ``n_boats_obs`` other boats and
     ``n_blocks_obs`` blocks (``_N_BOAT_FEATURES`` / ``_N_BLOCK_FEATURES`` each, zero-padded,
-    entry 0 says present). All clipped to ``obs_low/obs_high``."""
+    entry 0 says present). All clipped to ``obs_low/obs_high``. Writes ``obs`` only."""
     M = q.shape[1] - K
     n_act = action.shape[1]
     B = q.shape[1]

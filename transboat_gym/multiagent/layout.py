@@ -18,7 +18,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..tasks.bridge import BlockParams
+from ..tasks.blocks import BlockParams
 
 __all__ = ["ConstructionDesign", "Layout", "parse_layout"]
 
@@ -50,7 +50,7 @@ class ConstructionDesign:
         heading_rad: the direction its rows grow in [rad].
         platform_rows: rows of the platform layout (the bridge has one); ``n_blocks`` must be
             a multiple of it.
-        attach_tolerance_m, attach_tolerance_rad: as ``tasks.bridge.BridgeDesign``'s.
+        attach_tolerance_m, attach_tolerance_rad: as ``tasks.bridge_design.BridgeDesign``'s.
         depot_x_m: the depot's first column (blocks waiting, face toward ``+x``) [m].
         depot_pitch_x_m, depot_pitch_y_m: spacing of the depot's columns and rows [m].
         depot_heading_rad: the waiting blocks' yaw (the single env's pickup yaw).
