@@ -75,7 +75,7 @@ def env_share(algo: str, steps: int, n_envs: int, env_over: dict | None = None) 
     hyper = dict(cfg.hyperparams)
     if algo == "sac":
         hyper["learning_starts"] = min(hyper.get("learning_starts", 100), steps // 4)
-    from agents.train import TRAIN_INFO_KEYS
+    from agents.envs import TRAIN_INFO_KEYS
 
     env_kwargs = {**cfg.env_kwargs, **(env_over or {})}
     timed = Timed(make_sb3_vec_env(ID, num_envs=n_envs, info_keys=TRAIN_INFO_KEYS, **env_kwargs))
@@ -183,8 +183,8 @@ def verdicts(rows: dict, ctrl: dict) -> None:
 # ---------------------------------------------------------------------------------- curves
 def reference_eval_error(agent, factory) -> float:
     """Mean position error of a controller on exactly the agent's training-time evaluation:
-    same env options, same held-out seeds, same episodes, every step (agents.train.TaskEval)."""
-    from agents.train import EVAL_SEED_OFFSET
+    same env options, same held-out seeds, same episodes, every step (agents.callbacks.TaskEval)."""
+    from agents.envs import EVAL_SEED_OFFSET
 
     cfg = agent.meta.get("config", {}).get(agent.env_id, {})
     kwargs = {**cfg.get("env_kwargs", {}), **cfg.get("eval_env_kwargs", {})}

@@ -19,7 +19,7 @@ pytest.importorskip("yaml")
 import agents
 import transboat_gym  # noqa: F401
 from agents.checkpoint import CorruptCheckpointError, latest_checkpoint, verify_checkpoint
-from agents.train import main, train
+from agents.train import TrainRun, main, train
 
 ROOT = Path(__file__).resolve().parents[2]
 TRACK = "TransBoat/Tracking-v0"
@@ -34,16 +34,18 @@ FAST = {
 
 def _sac(tmp_path, steps, **kw):
     return train(
-        TRACK,
-        "sac",
-        seed=3,
-        timesteps=steps,
-        out=tmp_path,
-        n_envs=4,
-        hyperparams={"learning_starts": 200, "buffer_size": 20_000, "batch_size": 64},
-        env_kwargs={"max_episode_steps": 100},
-        checkpoint_freq=400,
-        **{**FAST, **kw},
+        TrainRun(
+            TRACK,
+            "sac",
+            seed=3,
+            timesteps=steps,
+            out=tmp_path,
+            n_envs=4,
+            hyperparams={"learning_starts": 200, "buffer_size": 20_000, "batch_size": 64},
+            env_kwargs={"max_episode_steps": 100},
+            checkpoint_freq=400,
+            **{**FAST, **kw},
+        )
     )
 
 
@@ -64,7 +66,7 @@ def test_save_load_gives_identical_actions(tmp_path):
     # the loaded agent normalises as VecNormalize did: the model sees the same input
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.train import make_training_env
+    from agents.envs import make_training_env
 
     ckpt = latest_checkpoint(run / "checkpoints")
     from agents.algos import algo_class
@@ -83,10 +85,10 @@ def test_resume_continues_step_count_and_replay_buffer(tmp_path):
     assert verify_checkpoint(ckpt)["num_timesteps"] == 800
     with pytest.raises(ValueError, match="pass --resume"):
         _sac(tmp_path, 800)
-    second = train(
+    second = train(TrainRun(
         TRACK, "sac", seed=3, timesteps=1600, out=tmp_path, name=run.name, resume=True,
         checkpoint_freq=400, **FAST,
-    )  # fmt: skip
+    ))  # fmt: skip
     assert second["num_timesteps"] == 1600
     from stable_baselines3 import SAC
 
@@ -174,7 +176,7 @@ def test_interrupted_run_leaves_a_loadable_checkpoint_and_resumes(tmp_path):
     steps = state["num_timesteps"]
     assert steps >= 200
     done = train(
-        TRACK, "sac", seed=5, timesteps=steps + 200, out=tmp_path, resume=True, **FAST
+        TrainRun(TRACK, "sac", seed=5, timesteps=steps + 200, out=tmp_path, resume=True, **FAST)
     )  # fmt: skip
     assert done["num_timesteps"] == steps + 200
 
@@ -183,21 +185,23 @@ def test_interrupted_run_leaves_a_loadable_checkpoint_and_resumes(tmp_path):
 def test_short_training_beats_a_random_policy(tmp_path):
     """PPO on the native vector env for 30k steps: tracking error well below a random policy's."""
     result = train(
-        TRACK,
-        "ppo",
-        seed=0,
-        timesteps=30_000,
-        out=tmp_path,
-        n_envs=16,
-        hyperparams={"n_steps": 128, "batch_size": 512, "learning_rate": 1e-3},
-        env_kwargs={
-            "max_episode_steps": 200,
-            "trajectory": "circle",
-            "sea_state": "calm",
-            "fidelity": "paper",
-        },
-        checkpoint_freq=10**9,
-        **FAST,
+        TrainRun(
+            TRACK,
+            "ppo",
+            seed=0,
+            timesteps=30_000,
+            out=tmp_path,
+            n_envs=16,
+            hyperparams={"n_steps": 128, "batch_size": 512, "learning_rate": 1e-3},
+            env_kwargs={
+                "max_episode_steps": 200,
+                "trajectory": "circle",
+                "sea_state": "calm",
+                "fidelity": "paper",
+            },
+            checkpoint_freq=10**9,
+            **FAST,
+        )
     )
     agent = agents.load(result["run"])
 
@@ -225,21 +229,21 @@ def test_frame_stacked_agent_acts_as_the_trained_chain(tmp_path):
     chain's VecFrameStack + VecNormalize + scaled actions, through resets."""
     from agents.algos import algo_class
     from agents.config import load_config
-    from agents.train import _normalized, make_training_env
+    from agents.envs import make_training_env, normalized
 
-    result = train(
+    result = train(TrainRun(
         TRACK, "sac", seed=4, timesteps=400, out=tmp_path, n_envs=2,
         hyperparams={
             "learning_starts": 100, "buffer_size": 5000, "frame_stack": 3, "action_scale": 0.5,
         },
         env_kwargs={"max_episode_steps": 30}, checkpoint_freq=10**9, **FAST,
-    )  # fmt: skip
+    ))  # fmt: skip
     run = Path(result["run"])
     agent = agents.load(run)
     assert agent.frame_stack == 3 and agent.obs_dim * 3 == agent.observation_space.shape[0]
     cfg = load_config(TRACK, "sac", algo_class("sac"), run / "config.yml")
     ckpt = latest_checkpoint(run / "checkpoints")
-    chain = _normalized(make_training_env(cfg, 77), cfg, False, ckpt / "vecnormalize.pkl")
+    chain = normalized(make_training_env(cfg, 77), cfg, False, ckpt / "vecnormalize.pkl")
     d = agent.obs_dim
     stacked = chain.reset()
     raw = chain.get_original_obs()[:, -d:]
