@@ -1,1 +1,2 @@
-"""Task logic as small pure functions: references, reward terms, termination, resets."""
+"""Task logic as small functions on frozen parameters: references, reward terms, termination,
+resets (the numba kernels write only the output arrays their docstrings name)."""

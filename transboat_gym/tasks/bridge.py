@@ -1,10 +1,10 @@
-"""The bridge-building task (the paper's Section V-D, Algorithm 1) as pure batched kernels:
-release, assembly, reward terms, termination and the observation, over the block's body model
-(:mod:`.blocks`), the bridge's geometry (:mod:`.bridge_design`) and the kernels that pick a
-block up and carry it (:mod:`.pickup`, the docking system's capture reused from
-:mod:`.docking`). The env classes (``envs/bridge.py``) only wire these to spaces and seeding.
-Model, parameters and sources: ``docs/design/bridge.md``; the geometry in those modules'
-docstrings.
+"""The bridge-building task (the paper's Section V-D, Algorithm 1) as batched numba kernels
+(each writes only the arrays its docstring names): release, assembly, reward terms, termination
+and the observation, over the block's body model (:mod:`.blocks`), the bridge's geometry
+(:mod:`.bridge_design`) and the kernels that pick a block up and carry it (:mod:`.pickup`, the
+docking system's capture reused from :mod:`.docking`). The env classes (``envs/bridge.py``) only
+wire these to spaces and seeding. Model, parameters and sources: ``docs/design/bridge.md``; the
+geometry in those modules' docstrings.
 
 Observation (float32; ``BRIDGE_OBS`` lists the entries, then the last action):
 

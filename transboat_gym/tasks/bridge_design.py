@@ -116,6 +116,7 @@ class BridgeDesign:
 #: boat's ``L0`` [m] (``L = l + L0``) and the number of blocks (a float).
 (PICK_X, PICK_Y, PICK_PSI, TOL_POS, TOL_YAW, HALF_L, HALF_W, M11, M22, M66, XUU, YVV, NRR,
  POOL_HALF, HULL_HALF0, L0, N_BLOCKS) = range(17)  # fmt: skip
+_N_PACKED = N_BLOCKS + 1
 
 
 def pack(
@@ -125,19 +126,20 @@ def pack(
     hull_half0_m: float,
     thruster_offset_m: float,
 ) -> np.ndarray:
-    """The float array ``D (17,)`` the kernels take, in the layout of the module constants
+    """The float array ``D (17,)`` the kernels take, filled by the names of its layout
     (``PICK_X`` ..., see above; the docking system's is ``DockingParams.pack``):
     ``pool_half_m`` the pool's half size, ``hull_half0_m`` the contracted hull's half length,
     ``thruster_offset_m`` the boat's ``L0`` [m]."""
-    m11, m22, m66, _, _, _ = block.hydro()
-    xuu, yvv, nrr = block.quadratic()
-    return np.array(
-        [design.pickup_x_m, design.pickup_y_m, design.pickup_heading_rad,
-         design.attach_tolerance_m, design.attach_tolerance_rad, block.length_m / 2,
-         block.width_m / 2, m11, m22, m66, xuu, yvv, nrr, pool_half_m, hull_half0_m,
-         thruster_offset_m, design.n_blocks],
-        dtype=np.float64,
-    )  # fmt: skip
+    D = np.zeros(_N_PACKED)
+    D[PICK_X], D[PICK_Y] = design.pickup_x_m, design.pickup_y_m
+    D[PICK_PSI] = design.pickup_heading_rad
+    D[TOL_POS], D[TOL_YAW] = design.attach_tolerance_m, design.attach_tolerance_rad
+    D[HALF_L], D[HALF_W] = block.length_m / 2, block.width_m / 2
+    D[M11], D[M22], D[M66], _, _, _ = block.hydro()
+    D[XUU], D[YVV], D[NRR] = block.quadratic()
+    D[POOL_HALF], D[HULL_HALF0], D[L0] = pool_half_m, hull_half0_m, thruster_offset_m
+    D[N_BLOCKS] = design.n_blocks
+    return D
 
 
 @njit(cache=True, error_model="numpy", inline="always")

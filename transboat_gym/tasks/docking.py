@@ -1,7 +1,7 @@
-"""The docking task as pure batched kernels: the dock's geometry (R1, R2), the magnet's pull, the
-damper's capture envelope, contact, reward terms, termination and the observation. The env
-classes (``envs/docking.py``) only wire these to spaces and seeding. Modelling choices and their
-sources: ``docs/design/docking.md``.
+"""The docking task as batched numba kernels (each writes only the arrays its docstring names):
+the dock's geometry (R1, R2), the magnet's pull, the damper's capture envelope, contact, reward
+terms, termination and the observation. The env classes (``envs/docking.py``) only wire these to
+spaces and seeding. Modelling choices and their sources: ``docs/design/docking.md``.
 
 Geometry (pool frame, ``z`` down, ``y`` to starboard). The dock's face sits at ``dock_x_m,
 dock_y_m`` with outward normal ``n`` at angle ``dock_heading_rad`` and tangent ``t = (-n_y,
@@ -49,8 +49,15 @@ import numpy as np
 from numba import njit
 
 __all__ = [
+    "ALIGNMENT",
+    "BOUNCE",
     "DOCKING_OBS",
     "DOCKING_TERMS",
+    "EFFORT",
+    "PROGRESS",
+    "SUCCESS",
+    "TIME",
+    "WALL",
     "DockingParams",
     "DockingWeights",
     "capture_ok",
@@ -70,6 +77,9 @@ DOCKING_OBS: tuple[str, ...] = (
 DOCKING_TERMS: tuple[str, ...] = (
     "progress", "alignment", "effort", "time", "bounce", "wall", "success",
 )  # fmt: skip
+#: Indices of the reward terms in ``terms (N, 7)`` and of their weights in
+#: ``DockingWeights.as_array()``, in ``DOCKING_TERMS``' order.
+PROGRESS, ALIGNMENT, EFFORT, TIME, BOUNCE, WALL, SUCCESS = range(len(DOCKING_TERMS))
 
 #: Bounds of the observation entries (clipped to them): the pool's diagonal is 8.5 m; the paper
 #: model's fastest steady speeds are ~1.8 m/s and ~29 rad/s.
@@ -346,7 +356,9 @@ def _potential(x, y, c, s, l, phase, P):
 
 @njit(cache=True, error_model="numpy")
 def docking_reset(idx, q, l, P, phase, docked, retries, touching, potential, terms, reward, term):
-    """Task state of the envs ``idx`` after their boats were put at their start."""
+    """Task state of the envs ``idx`` after their boats were put at their start: phase 0,
+    nothing docked or touching, the progress potentials of ``q``. Writes, in the rows of
+    ``idx``: ``phase, docked, retries, touching, potential (2, N), terms, reward, term``."""
     for i in idx:
         phase[i] = 0
         retries[i] = 0
@@ -398,7 +410,9 @@ def docking_transition(
     speed before the step (from :func:`magnet_wrench`); ``hold (3, N)`` the docked poses.
     Capture needs the envelope at the end of the step and a slow approach at its start (the
     magnet's own snap over the last centimetres is what the damper is built to take).
-    Returns the number of boats whose state was changed here.
+    Writes ``q``, ``phase, docked, retries, touching, hold, potential``, ``terms (N, 7)``
+    (indexed by ``PROGRESS`` ...), ``reward`` and ``terminated``; returns the number of boats
+    whose state was changed here.
     """
     changed = 0
     for i in range(q.shape[1]):
@@ -441,13 +455,13 @@ def docking_transition(
             effort += action[i, a] * action[i, a]
         reach = pool_half - (hull_half0 + l[i])
         wall = abs(q[0, i]) > reach or abs(q[1, i]) > reach
-        terms[i, 0] = weights[0] * (potential[0, i] - d)
-        terms[i, 1] = weights[1] * (potential[1, i] - mis)
-        terms[i, 2] = -weights[2] * effort / n_thrust
-        terms[i, 3] = -weights[3]
-        terms[i, 4] = -weights[4] if new_contact else 0.0
-        terms[i, 5] = -weights[5] if wall else 0.0
-        terms[i, 6] = weights[6] if captured else 0.0
+        terms[i, PROGRESS] = weights[PROGRESS] * (potential[0, i] - d)
+        terms[i, ALIGNMENT] = weights[ALIGNMENT] * (potential[1, i] - mis)
+        terms[i, EFFORT] = -weights[EFFORT] * effort / n_thrust
+        terms[i, TIME] = -weights[TIME]
+        terms[i, BOUNCE] = -weights[BOUNCE] if new_contact else 0.0
+        terms[i, WALL] = -weights[WALL] if wall else 0.0
+        terms[i, SUCCESS] = weights[SUCCESS] if captured else 0.0
         potential[0, i], potential[1, i] = d, mis
         total = 0.0
         for k in range(7):

@@ -1,5 +1,6 @@
-"""The tracking task as pure batched kernels: reference lookup, observation, reward terms,
-termination. The env classes (``envs/tracking.py``) only wire these to spaces and seeding.
+"""The tracking task as batched numba kernels (each writes only the arrays its docstring names):
+reference lookup, observation, reward terms, termination. The env classes (``envs/tracking.py``)
+only wire these to spaces and seeding.
 
 Observation (float32, body frame where that helps learning; ``TRACKING_OBS`` lists the entries):
 
@@ -33,8 +34,13 @@ from numba import njit
 from .references import Reference
 
 __all__ = [
+    "EFFORT",
+    "HEADING",
+    "POSITION",
+    "SMOOTHNESS",
     "TRACKING_OBS",
     "TRACKING_TERMS",
+    "WALL",
     "ReferenceBank",
     "TrackingWeights",
     "tracking_outputs",
@@ -45,6 +51,9 @@ TRACKING_OBS: tuple[str, ...] = (
     "ahead1_x", "ahead1_y", "ahead2_x", "ahead2_y", "l",
 )  # fmt: skip
 TRACKING_TERMS: tuple[str, ...] = ("position", "heading", "effort", "smoothness", "wall")
+#: Indices of the reward terms in ``terms (N, 5)`` and of their weights in
+#: ``TrackingWeights.as_array()``, in ``TRACKING_TERMS``' order.
+POSITION, HEADING, EFFORT, SMOOTHNESS, WALL = range(len(TRACKING_TERMS))
 
 #: Bounds of the observation entries (the observation is clipped to them; the pool's diagonal
 #: is 8.5 m, the paper model's fastest steady speeds are ~1.8 m/s and ~29 rad/s).
@@ -200,9 +209,12 @@ def tracking_outputs(
         reach = pool_half - (hull_half0 + l[i])
         hit = abs(q[0, i]) > reach or abs(q[1, i]) > reach
         terminated[i] = hit
-        terms[i, 0] = -weights[0] * e
-        terms[i, 1] = -weights[1] * (1.0 - cos_epsi)
-        terms[i, 2] = -weights[2] * effort / n_thrust
-        terms[i, 3] = -weights[3] * change / n_act
-        terms[i, 4] = -weights[4] if hit else 0.0
-        reward[i] = terms[i, 0] + terms[i, 1] + terms[i, 2] + terms[i, 3] + terms[i, 4]
+        terms[i, POSITION] = -weights[POSITION] * e
+        terms[i, HEADING] = -weights[HEADING] * (1.0 - cos_epsi)
+        terms[i, EFFORT] = -weights[EFFORT] * effort / n_thrust
+        terms[i, SMOOTHNESS] = -weights[SMOOTHNESS] * change / n_act
+        terms[i, WALL] = -weights[WALL] if hit else 0.0
+        reward[i] = (
+            terms[i, POSITION] + terms[i, HEADING] + terms[i, EFFORT] + terms[i, SMOOTHNESS]
+            + terms[i, WALL]
+        )  # fmt: skip
