@@ -33,7 +33,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from transboat_gym.dynamics.mechanism import CONTRACTED_BOAT_LENGTH_M
+from transboat_gym.dynamics.mechanism import boat_half_length
 from transboat_gym.tasks.references import POOL_HALF_SIZE_M
 from transboat_gym.tasks.tracking import OBS_HIGH, OBS_LOW, TRACKING_OBS
 
@@ -245,7 +245,7 @@ class NMPC(BatchController):
     def state_bounds(self, l: float) -> tuple[np.ndarray, np.ndarray]:
         """``(q_lo, q_hi) (6,)``: the pool's walls for a hull of expansion ``l`` less the
         margin, intersected with ``q_min``/``q_max`` (the walls as ``tasks.tracking`` has them)."""
-        reach = POOL_HALF_SIZE_M - (0.5 * CONTRACTED_BOAT_LENGTH_M + l) - self.wall_margin_m
+        reach = POOL_HALF_SIZE_M - boat_half_length(l) - self.wall_margin_m
         lo = np.array([-reach, -reach, -np.inf, -np.inf, -np.inf, -np.inf])
         return np.maximum(lo, self.q_min), np.minimum(-lo, self.q_max)
 

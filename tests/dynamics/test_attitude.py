@@ -18,7 +18,9 @@ from transboat_gym.dynamics.attitude import (
     roll_pitch_inertia,
     thrust_heel,
 )
-from transboat_gym.dynamics.waves import HULL, POOL_TURBULENT, Hull, oscillating_loads, realise
+from transboat_gym.dynamics.hull import HULL, Hull
+from transboat_gym.dynamics.wave_loads import oscillating_loads
+from transboat_gym.dynamics.waves import POOL_TURBULENT, realise
 
 ATT = AttitudeParams()
 

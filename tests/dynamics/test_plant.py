@@ -11,8 +11,10 @@ import pytest
 from transboat_gym import dynamics as dyn
 from transboat_gym.dynamics import PAPER_PARAMS
 from transboat_gym.dynamics.current import Current
+from transboat_gym.dynamics.hull import HULL, Hull
 from transboat_gym.dynamics.plant import PlantConfig, PlantState, plant_reset, plant_step
-from transboat_gym.dynamics.waves import CALM, GRAVITY, HULL, Hull, RegularWave
+from transboat_gym.dynamics.water import GRAVITY
+from transboat_gym.dynamics.waves import CALM, RegularWave
 
 
 def run(config, q0, f, l, steps, seed=0, dt=0.1):

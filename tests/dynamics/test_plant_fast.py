@@ -26,9 +26,10 @@ from transboat_gym.dynamics import PAPER_PARAMS, plant
 from transboat_gym.dynamics.attitude import AttitudeParams
 from transboat_gym.dynamics.current import Current
 from transboat_gym.dynamics.drag import QuadraticDrag, load_realistic_drag
+from transboat_gym.dynamics.hull import Hull
 from transboat_gym.dynamics.plant import PlantConfig, PlantState, plant_reset, plant_step
 from transboat_gym.dynamics.thrusters import ThrusterDynamics, ThrusterLimits
-from transboat_gym.dynamics.waves import Hull, JonswapSea, RegularWave, realise
+from transboat_gym.dynamics.waves import JonswapSea, RegularWave, realise
 
 RTOL = 1e-12
 STEPS = 6

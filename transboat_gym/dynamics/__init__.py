@@ -2,9 +2,9 @@
 
 The paper model: :func:`step` (checked, fast) and the numpy reference in :mod:`.fossen`;
 parameters in :mod:`.params`; allocation, propulsion map, thrusters and the scissor mechanism in
-their own modules; opt-in effects beyond the paper (quadratic drag, waves, current, roll/pitch,
-sensors) each in its own module, composed by :mod:`.plant`. The fast kernels live in
-:mod:`.kernels` (numba is imported only when a kernel is first used).
+their own modules; opt-in effects beyond the paper (quadratic drag, the hull, the sea state and
+its loads, current, roll/pitch, sensors) each in its own module, composed by :mod:`.plant`. The
+fast kernels live in :mod:`.kernels` (numba is imported only when a kernel is first used).
 """
 
 from .allocation import allocate, allocation_matrix, body_forces
@@ -29,6 +29,7 @@ from .fossen import (
     rotation,
     step_reference,
 )
+from .hull import HULL, Hull
 from .mechanism import (
     DEFAULT_EXPANSION_RATE_M_S,
     EXPANSION_RANGE_M,
@@ -60,21 +61,15 @@ from .thrusters import (
     ThrusterLimits,
     first_order_lag,
 )
+from .wave_loads import WaveLoads, mean_drift, oscillating_loads, wave_forces, wave_loads
 from .waves import (
     CALM,
-    HULL,
     POOL_TURBULENT,
-    Hull,
     JonswapSea,
     RegularWave,
     WaveField,
-    WaveLoads,
-    mean_drift,
-    oscillating_loads,
     realise,
     wave_elevation,
-    wave_forces,
-    wave_loads,
     wavenumber,
 )
 

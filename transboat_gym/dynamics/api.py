@@ -18,7 +18,7 @@ import numpy as np
 from .._validate import as_float_array, check_dt, check_finite, check_last_axis
 from .params import PAPER_PARAMS, TransBoatParams
 
-__all__ = ["step", "step_plant"]
+__all__ = ["load_kernels", "step", "step_plant"]
 
 _Q_LAYOUT = "[x, y, psi, u, v, r] in [m, m, rad, m/s, m/s, rad/s]"
 _F_LAYOUT = "[f1, f2, f3, f4] thruster forces in N"
@@ -32,8 +32,9 @@ _ZERO = {3: np.zeros((1, 3)), 2: np.zeros((1, 2))}
 _kernels: Any = None
 
 
-def _k() -> Any:
-    """:mod:`.kernels`, imported on first use (numba's import alone takes ~0.3 s)."""
+def load_kernels() -> Any:
+    """The compiled kernels, :mod:`.kernels`, imported on first use (numba's import alone takes
+    ~0.3 s, so :mod:`transboat_gym.dynamics` does not import it); the module afterwards."""
     global _kernels
     if _kernels is None:
         from . import kernels
@@ -95,7 +96,7 @@ def _lanes(l: np.ndarray | float, batch: tuple[int, ...], n: int) -> np.ndarray:
 
 def _coef(params: TransBoatParams, batch: tuple[int, ...], n: int) -> tuple[np.ndarray, float]:
     """The kernels' ``(coef (n | 1, 6, K), L0)`` for a batch of shape ``batch``."""
-    coef, L0, pb = _k()._cached(params)
+    coef, L0, pb = load_kernels().cached_coefficients(params)
     if pb != batch and coef.shape[0] != 1:
         six_k = coef.shape[1:]
         coef = np.broadcast_to(coef.reshape(*pb, *six_k), (*batch, *six_k)).reshape(n, *six_k)
@@ -154,7 +155,7 @@ def step(q: Any, f: Any, l: Any, dt: float, params: TransBoatParams = PAPER_PARA
     """
     q, f, l, dt = _prepare(q, f, l, dt, params)
     lshape = np.shape(l)
-    coef, L0, pshape = _k()._cached(params)
+    coef, L0, pshape = load_kernels().cached_coefficients(params)
     if q.ndim == 1 and f.ndim == 1 and not lshape and not pshape:
         out = _kernels.paper_step_single(_plain(q), _plain(f), float(l), dt, coef[0], L0)
         if not math.isfinite(out.dot(out)):  # NaN or inf somewhere (or a harmless overflow)
@@ -204,7 +205,7 @@ def step_plant(
     if tau_ext is None and current is None and quad_drag is None:
         return step(q, f, l, dt, params)
     q, f, l, dt = _prepare(q, f, l, dt, params)
-    pshape = _k()._cached(params)[2]
+    pshape = load_kernels().cached_coefficients(params)[2]
     shapes = {"q": q.shape[:-1], "f": f.shape[:-1], "l": np.shape(l), "params": pshape}
     if _batch_shape(*shapes.values()) is None:
         _broadcast_error(shapes, q, f)
@@ -236,6 +237,6 @@ def step_plant(
         _rows(extra[name], batch, n) if name in extra else _ZERO[size] for name, size, _ in _EXTRAS
     ]
     q2, f2, l2 = _rows(q, batch, n), _rows(f, batch, n), _lanes(l, batch, n)
-    if _k().plant_step_aos(q2, f2, l2, dt, coef, L0, *ext, out.reshape(n, 6)):
+    if load_kernels().plant_step_aos(q2, f2, l2, dt, coef, L0, *ext, out.reshape(n, 6)):
         _check_finite_inputs(q, f)
     return out

@@ -7,7 +7,7 @@ a linear oscillator about the upright (Fossen 2011, Sec. 4.2; Faltinsen 1990, Ch
     I(l) phi_dd + b(l) phi_d + K(l) phi = M_wave(t) + M_thrust,
 
 with the hydrostatic restoring ``K = rho g (I_wp(l) + V (KB - KG)) = rho g V GM`` of the
-waterplane of :class:`~.waves.Hull` (outriggers at ``L = l + 0.4435`` add ``A_o L^2`` each to
+waterplane of :class:`~.hull.Hull` (outriggers at ``L = l + 0.4435`` add ``A_o L^2`` each to
 ``I_wp``, so ``K`` grows about as ``L^2``), the inertia ``I(l)`` of a main body plus four
 outrigger masses at ``L`` times ``(1 + added-inertia ratio)``, and ``b = 2 zeta sqrt(K I)``.
 Roll and pitch do not feed back into the planar motion (small angles, one-way coupling).
@@ -26,8 +26,10 @@ from typing import Any
 import numpy as np
 
 from .._validate import as_float_array, check_finite, check_last_axis
+from .hull import HULL, Hull
 from .params import PAPER_PARAMS, TransBoatParams
-from .waves import GRAVITY, HULL, Hull, _scalar, _set_scalars
+from .scalars import check_scalar, set_scalar_fields
+from .water import GRAVITY
 
 __all__ = [
     "AttitudeParams",
@@ -63,7 +65,7 @@ class AttitudeParams:
     thrust_heel_lever_m: float = 0.09
 
     def __post_init__(self) -> None:
-        _set_scalars(
+        set_scalar_fields(
             self,
             "attitude.",
             outrigger_mass_kg=(0.0, math.inf, "kg"),
@@ -176,7 +178,7 @@ def attitude_step(
     moment = as_float_array(moment, "moment")
     check_last_axis(moment, 2, "moment", "[roll, pitch] in N m")
     check_finite(moment, "moment")
-    dt = _scalar(dt, "dt", 0.0, math.inf, "s", open_lo=True)
+    dt = check_scalar(dt, "dt", 0.0, math.inf, "s", open_lo=True)
     K = restoring_stiffness(l, hull, params)
     w = np.sqrt(K / roll_pitch_inertia(att, l, hull, params))
     zeta = att.damping_ratio

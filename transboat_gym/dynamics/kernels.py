@@ -29,9 +29,12 @@ C-contiguous and writeable (numba compiles a new version for each other layout o
 array). Each batched kernel returns the number of boats whose new state is not finite (0
 normally), which costs ~2% to count.
 
-Everything jitted lives in this one file on purpose: numba's disk cache is keyed on the source
-of the file a function is defined in, so a helper in another module could change without the
-cached kernels being rebuilt.
+Everything jitted lives in this one file on purpose, although it holds four concepts (sin and
+cos; the paper and plant RK4 over blocks; the parameter cache; the composed plant): numba compiles
+a jitted callee into its caller's disk-cache entry, and keys that entry on the modification time
+and size of the caller's file alone, so a kernel split into another module could change without
+the cached callers being rebuilt (checked with numba 0.68.1: a caller kept returning its callee's
+old result from the cache after the callee's file was edited; ``docs/design/kernels.md``).
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ __all__ = [
     "CHUNK",
     "PLANT_CONSTANTS",
     "WAVE_PACK_ROWS",
+    "cached_coefficients",
     "coefficients",
     "composed_step",
     "pack_components",
@@ -521,8 +525,9 @@ _CACHE: weakref.WeakKeyDictionary[TransBoatParams, tuple] = weakref.WeakKeyDicti
 _LAST: list = [None, None]  # the last parameters looked up, and their entry: the common case
 
 
-def _cached(params: TransBoatParams) -> tuple[np.ndarray, float, tuple[int, ...]]:
-    """``(coef, L0, batch_shape)`` of ``params``, computed once per (frozen) object."""
+def cached_coefficients(params: TransBoatParams) -> tuple[np.ndarray, float, tuple[int, ...]]:
+    """``(coef, L0, batch_shape)`` of ``params``: :func:`coefficients` and the parameters'
+    ``batch_shape``, computed once per (frozen) object and shared (never write to ``coef``)."""
     if _LAST[0] is params:
         return _LAST[1]
     entry = _CACHE.get(params)
@@ -540,13 +545,13 @@ def coefficients(params: TransBoatParams) -> tuple[np.ndarray, float]:
 
     Cached per parameter object (they are frozen): the array is shared, never write to it.
     """
-    coef, L0, _ = _cached(params)
+    coef, L0, _ = cached_coefficients(params)
     return coef, L0
 
 
 # ---------------------------------------------------------------------------- the composed plant
 # One control step of ``plant.plant_step`` (thrust lag, waves, current, drag, roll and pitch,
-# ``substeps`` sub-steps), the numpy formulas of thrusters.py, waves.py, attitude.py and
+# ``substeps`` sub-steps), the numpy formulas of thrusters.py, wave_loads.py, attitude.py and
 # current.py written out per boat. Boats go through in blocks of BLOCK lanes as above; the work
 # buffer is the one of :func:`_drive` (so that :func:`_hydro` and :func:`_plant_block` run on it
 # unchanged) followed by the rows below. Lane loops (thrusters, current, RK4, roll and pitch)
@@ -568,7 +573,7 @@ _TMP = _RES + 5 * CHUNK  # and the intermediates between the passes of the compo
 _PLANT_WORK = _TMP + 20 * CHUNK
 
 #: Rows of the wave pack that :func:`composed_step` takes (:func:`pack_components`), per
-#: component: the realisation, then what waves.py derives from it once per field and hull
+#: component: the realisation, then what wave_loads.py derives from it once per field and hull
 #: (``horiz`` is ``-rho g C_M d0``, ``rho_g_sb`` is ``rho g P(-T)``, ``lever`` is
 #: ``(KG - T) - d1/d0``, ``drift_scale`` is ``0.5 rho g a^2``, ``reflection`` is ``R``).
 WAVE_PACK_ROWS = (
@@ -599,13 +604,13 @@ _SIXTH, _THIRTIETH, _THIRD = 1.0 / 6.0, 1.0 / 30.0, 1.0 / 3.0
 
 
 def plant_constants(hull, attitude, current) -> np.ndarray:
-    """The ``hc`` vector of :func:`composed_step` from a ``waves.Hull``, an
+    """The ``hc`` vector of :func:`composed_step` from a ``hull.Hull``, an
     ``attitude.AttitudeParams`` (or ``None``) and a ``current.Current`` (or ``None``).
 
-    Each entry is the sub-expression attitude.py and waves.py form from these scalars, formed
+    Each entry is the sub-expression attitude.py and wave_loads.py form from these scalars, formed
     the same way (so that the kernel's arithmetic is theirs). ``attitude`` is not checked here.
     """
-    from .waves import GRAVITY  # numpy-only module; kept out of this module's import
+    from .water import GRAVITY  # numpy-only module; kept out of this module's import
 
     m, w = hull.main_length_m, hull.main_width_m
     r, t = hull.outrigger_radial_m, hull.outrigger_tangential_m
@@ -660,7 +665,7 @@ def pack_components(rows) -> np.ndarray:
 
 @njit(**_INLINE)
 def _sinc_pair(u, inv):
-    """``sin(u)/u`` and ``(u cos u - sin u)/u^2`` with their series near 0 (waves._sinc_pair),
+    """``sin(u)/u`` and ``(u cos u - sin u)/u^2`` with their series near 0 (wave_loads._sinc_pair),
     given ``inv = 1/u``. Divisions are multiplications by reciprocals here (a vector division
     costs ~10 multiplications): an ulp or two from numpy's quotients."""
     small = abs(u) < 1e-3
@@ -697,7 +702,7 @@ def _wave_phases(src, o, nj, x, y, sp, cp, t, w):
 
 @njit(**_INLINE)
 def _waterplane_factors(nj, L, hc, w):
-    """Passes 2 and 3: the factors of waves._waterplane_transforms along x, then along y.
+    """Passes 2 and 3: the factors of wave_loads._waterplane_transforms along x, then along y.
     ``1/(c kx)`` as ``(1/c)(1/kx)``: one division per direction, not three."""
     hm, hw, hr, ht = hc[_HC_HM], hc[_HC_HW], hc[_HC_HR], hc[_HC_HT]
     ihm, ihw, ihr, iht = 1.0 / hm, 1.0 / hw, 1.0 / hr, 1.0 / ht
@@ -719,8 +724,8 @@ def _waterplane_factors(nj, L, hc, w):
 
 @njit(**_INLINE)
 def _froude_krylov(src, o, nj, L, hc, w):
-    """Pass 4: waves._waterplane_transforms from the factors, then the loads X, Y, N, K, M of
-    waves.oscillating_loads per component into the result rows."""
+    """Pass 4: wave_loads._waterplane_transforms from the factors, then the loads X, Y, N, K, M of
+    wave_loads.oscillating_loads per component into the result rows."""
     m, wm, r, tt = hc[_HC_M], hc[_HC_W], hc[_HC_R], hc[_HC_T]
     Am, Ao = hc[_HC_AM], hc[_HC_AO]
     o = np.uint64(o)
@@ -801,7 +806,7 @@ def _result_sums(w, nj):
 
 @njit(**_INLINE)
 def _boat_wave_loads(flat, nch, nc, pb, x, y, psi, t, L, hc, w):
-    """``(X, Y, N, K, M)`` of waves.oscillating_loads for one boat, summed over components:
+    """``(X, Y, N, K, M)`` of wave_loads.oscillating_loads for one boat, summed over components:
     ``nc`` of them in the ``nch`` chunks of pack block ``pb`` (``flat`` is the pack, flat)."""
     sp, cp = sincos(psi)
     X = Y = N = K = M = 0.0
@@ -824,7 +829,8 @@ def _order(la, ha, lb, hb):
 
 @njit(**_INLINE)
 def _union_step(lo, hi, reach, width, moment):
-    """One sorted interval of waves._shadow's union: its uncovered part and that part's moment."""
+    """One sorted interval of wave_loads._shadow's union: its uncovered part and that part's
+    moment."""
     start = max(lo, reach)
     seg = max(hi - start, 0.0)
     return max(reach, hi), width + seg, moment + seg * 0.5 * (start + hi)
@@ -832,7 +838,7 @@ def _union_step(lo, hi, reach, width, moment):
 
 @njit(**_OPTS)
 def _component_drift(src, o, nj, sp, cp, L, hc, w):
-    """waves.mean_drift per component (the pack chunk at ``src[o:]``) for one boat at heading
+    """wave_loads.mean_drift per component (the pack chunk at ``src[o:]``) for one boat at heading
     ``psi`` (``sp, cp = sin psi, cos psi``; the angles to the waves by the difference formulas,
     as in :func:`_wave_phases`) and lever arm ``L``: the union of the five rectangles'
     projections across the waves (sorted by their lower ends, here by a branch-free sorting
@@ -877,7 +883,7 @@ def _component_drift(src, o, nj, sp, cp, L, hc, w):
 
 @njit(**_INLINE)
 def _boat_drift(flat, nch, nc, pb, psi, L, hc, w):
-    """``(X, Y, N)`` of waves.mean_drift for one boat, summed over components."""
+    """``(X, Y, N)`` of wave_loads.mean_drift for one boat, summed over components."""
     sp, cp = sincos(psi)
     X = Y = N = 0.0
     for c in range(nch):

@@ -36,9 +36,11 @@ from .._validate import as_float_array, check_dt, check_finite, check_in_range
 
 __all__ = [
     "CONTRACTED_BOAT_LENGTH_M",
+    "CONTRACTED_HALF_LENGTH_M",
     "DEFAULT_EXPANSION_RATE_M_S",
     "EXPANSION_RANGE_M",
     "ScissorMechanism",
+    "boat_half_length",
     "boat_length",
     "rate_limit",
 ]
@@ -47,6 +49,8 @@ __all__ = [
 EXPANSION_RANGE_M: tuple[float, float] = (0.0, 0.5)
 #: Overall length (and beam) of the contracted boat [m], Table I.
 CONTRACTED_BOAT_LENGTH_M = 1.2
+#: Half of it [m]: from the contracted boat's centre to an outrigger's outer end, on a body axis.
+CONTRACTED_HALF_LENGTH_M = 0.5 * CONTRACTED_BOAT_LENGTH_M
 #: Default limit on ``|dl/dt|`` [m/s]: a full 0.5 m stroke in 5 s, slow enough for the
 #: paper's quasi-static treatment of the shape change (docs/design/mechanism.md).
 DEFAULT_EXPANSION_RATE_M_S = 0.1
@@ -60,6 +64,13 @@ def boat_length(l: Any) -> np.ndarray:
     arr = as_float_array(l, "l")
     check_in_range(arr, *EXPANSION_RANGE_M, "l", "m")
     return CONTRACTED_BOAT_LENGTH_M + 2.0 * arr
+
+
+def boat_half_length(l: Any) -> Any:
+    """Half the overall length (and beam) of the boat [m] at expansion ``l`` [m]: ``0.6 + l``,
+    from its centre to an outrigger's outer end (the reach the pool's walls and the contacts
+    see). ``l`` a float or an array, not range-checked (hot paths call it); same shape out."""
+    return CONTRACTED_HALF_LENGTH_M + l
 
 
 def rate_limit(

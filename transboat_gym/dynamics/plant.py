@@ -43,27 +43,17 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .._validate import as_float_array, check_dt, check_finite, check_last_axis, reject_unknown
-from .api import _k, step, step_plant
+from .api import load_kernels, step, step_plant
 from .attitude import AttitudeParams, attitude_step, thrust_heel
 from .current import Current, current_velocity
 from .drag import QuadraticDrag, load_realistic_drag
+from .hull import HULL, Hull
 from .params import PAPER_PARAMS, TransBoatParams
 from .sensors import MocapSensor, SensorState, sensor_measure, sensor_reset
 from .thrusters import ThrusterDynamics
-from .waves import (
-    GRAVITY,
-    HULL,
-    POOL_TURBULENT,
-    Hull,
-    JonswapSea,
-    RegularWave,
-    WaveField,
-    _depth_factors,
-    _ursell_reflection,
-    mean_drift,
-    oscillating_loads,
-    realise,
-)
+from .water import GRAVITY
+from .wave_loads import depth_factors, mean_drift, oscillating_loads, ursell_reflection
+from .waves import POOL_TURBULENT, JonswapSea, RegularWave, WaveField, realise
 
 __all__ = ["Measurement", "PlantConfig", "PlantState", "plant_reset", "plant_step"]
 
@@ -345,7 +335,7 @@ def _rows2(arr: np.ndarray) -> np.ndarray:
 
 def _make_plan(config: PlantConfig) -> _Plan | None:
     p = config.params
-    coef, L0, pshape = _k()._cached(p)
+    coef, L0, pshape = load_kernels().cached_coefficients(p)
     if len(pshape) > 1:
         return None
     if config.attitude is not None:
@@ -374,7 +364,7 @@ def _make_plan(config: PlantConfig) -> _Plan | None:
         drag_x, drag_n = _rows2(d.X_uu), _rows2(d.N_rr)
         if d.l_min_m > p.l_min_m or d.l_max_m < p.l_max_m:
             drag_range = (d.l_min_m, d.l_max_m)
-    hc = _k().plant_constants(config.hull, config.attitude, config.current)
+    hc = load_kernels().plant_constants(config.hull, config.attitude, config.current)
     return _Plan(coef, L0, hc, f_min, f_max, tconst, drag_x, drag_n, drag_range)
 
 
@@ -387,9 +377,9 @@ def _plan(config: PlantConfig) -> _Plan | None:
 
 
 def _wave_pack(field: WaveField, hull: Hull) -> np.ndarray | None:
-    """``field`` as the kernel's wave pack (``kernels.pack_components``): the
-    component terms of ``waves.oscillating_loads`` and ``waves.mean_drift`` that depend on the
-    field and the hull only, formed by the same numpy expressions, once per field."""
+    """``field`` as the kernel's wave pack (``kernels.pack_components``): the component terms
+    of ``wave_loads.oscillating_loads`` and ``wave_loads.mean_drift`` that depend on the field
+    and the hull only, formed by the same numpy expressions, once per field."""
     hit = _PACKS.get(field)
     if hit is not None and (hit[0] is hull or hit[0] == hull):
         return hit[1]
@@ -400,9 +390,9 @@ def _wave_pack(field: WaveField, hull: Hull) -> np.ndarray | None:
                                              field.direction_rad))  # fmt: skip
     T = hull.draft_m
     rho_g = hull.water_density_kg_m3 * GRAVITY
-    s_b, d0, d1 = _depth_factors(k, field.depth_m, T)
+    s_b, d0, d1 = depth_factors(k, field.depth_m, T)
     if hull.reflection_coefficient is None:
-        R = _ursell_reflection(k * T)
+        R = ursell_reflection(k * T)
     else:
         R = np.full_like(k, hull.reflection_coefficient)
     rows = (  # in the order of kernels.WAVE_PACK_ROWS
@@ -410,7 +400,7 @@ def _wave_pack(field: WaveField, hull: Hull) -> np.ndarray | None:
         np.cos(beta), np.sin(beta), -rho_g * hull.inertia_coefficient * d0, rho_g * s_b,
         (hull.cog_height_m - T) - d1 / d0, 0.5 * hull.water_density_kg_m3 * GRAVITY * a * a, R,
     )  # fmt: skip
-    pack = _k().pack_components(rows)
+    pack = load_kernels().pack_components(rows)
     _PACKS[field] = (hull, pack)
     return pack
 
@@ -451,7 +441,7 @@ def _fast_substeps(
             return None
     c = np.ascontiguousarray
     q_out, thrust_out, att_out = np.empty((n, 6)), np.empty((n, 4)), np.empty((n, 4))
-    status = _k().composed_step(
+    status = load_kernels().composed_step(
         c(state.q, dtype=np.float64), c(state.time, dtype=np.float64),
         c(state.thrust, dtype=np.float64), c(state.attitude, dtype=np.float64), c(f_cmd),
         c(l[:1]) if l.strides[0] == 0 else c(l), h, config.substeps, plan.coef, plan.L0,

@@ -1,4 +1,4 @@
-"""Waves (opt-in, beyond the paper): sea states, their random realisation, the hull they act on.
+"""Waves (opt-in, beyond the paper): sea states and their random realisation.
 
 A sea state (:class:`RegularWave`, :class:`JonswapSea`) is a description; :func:`realise` turns
 it, with an explicit ``numpy.random.Generator``, into a :class:`WaveField`: a sum of linear
@@ -8,9 +8,7 @@ it, with an explicit ``numpy.random.Generator``, into a :class:`WaveField`: a su
 
 with ``omega_j^2 = g k_j tanh(k_j h)`` (the pool is 0.4 m deep). ``beta`` is the direction the
 waves travel *towards*, in the inertial frame of ``eta`` (``x`` to ``y`` positive, like ``psi``).
-Their loads on the boat (:func:`wave_loads`) are integrated over the waterplane of a :class:`Hull`
-whose four outriggers sit at ``L = l + 0.4435``: first-order Froude-Krylov surge, sway and yaw
-forces, the roll and pitch moments that drive :mod:`.attitude`, and the second-order mean drift.
+Their loads on the hull are in :mod:`.wave_loads`.
 
 Modelling choices, sources and defaults: ``docs/design/effects.md``.
 """
@@ -19,80 +17,37 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
-from .._validate import as_float_array, check_finite, check_in_range, check_last_axis
-from .params import PAPER_PARAMS, TransBoatParams
+from .._validate import as_float_array, check_finite, check_in_range
+from .scalars import check_scalar, set_scalar_fields
+from .water import GRAVITY, POOL_DEPTH_M
 
 __all__ = [
     "CALM",
-    "GRAVITY",
-    "HULL",
-    "POOL_DEPTH_M",
     "POOL_MEAN_HEIGHT_M",
     "POOL_TURBULENT",
-    "WATER_DENSITY",
-    "Hull",
     "JonswapSea",
     "RegularWave",
     "WaveField",
-    "WaveLoads",
+    "check_wave_field",
     "jonswap_spectrum",
-    "mean_drift",
-    "oscillating_loads",
     "realise",
     "wave_elevation",
-    "wave_forces",
-    "wave_loads",
     "wavenumber",
 ]
 
-GRAVITY = 9.80665  # m/s^2
-WATER_DENSITY = 998.2  # kg/m^3, fresh water at 20 C (the pool)
-POOL_DEPTH_M = 0.4  # the paper's pool: 6 m x 6 m x 0.4 m
 #: The paper's wave field: "a frequency of approximately 1.5 Hz and an average height of 6.7 cm".
 POOL_MEAN_HEIGHT_M = 0.067
-
-
-def _scalar(
-    value: Any,
-    name: str,
-    lo: float = -math.inf,
-    hi: float = math.inf,
-    unit: str = "",
-    open_lo: bool = False,
-) -> float:
-    """``value`` as a finite float in ``[lo, hi]`` (``(lo, hi]`` with ``open_lo``), else a
-    ``ValueError`` naming ``name`` and the allowed range."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    u = f" {unit}" if unit else ""
-    if not math.isfinite(x):
-        raise ValueError(f"{name} must be finite, got {x}{u}")
-    if not (lo <= x <= hi) or (open_lo and x == lo):
-        raise ValueError(f"{name} must lie in {'(' if open_lo else '['}{lo}, {hi}]{u}, got {x}{u}")
-    return x
-
-
-def _set_scalars(obj: Any, prefix: str, **spec: tuple[Any, ...]) -> None:
-    """Check and store float fields of a frozen dataclass: ``name=(lo, hi, unit[, open_lo])``;
-    a field that is ``None`` stays ``None`` (optional)."""
-    for name, (lo, hi, unit, *open_lo) in spec.items():
-        value = getattr(obj, name)
-        if value is not None:
-            x = _scalar(value, prefix + name, lo, hi, unit, bool(open_lo and open_lo[0]))
-            object.__setattr__(obj, name, x)
 
 
 def _depth(value: Any) -> float:
     """A water depth [m]: > 0, or ``math.inf`` for deep water."""
     if isinstance(value, (int, float)) and value == math.inf:
         return math.inf
-    return _scalar(value, "depth_m", 0.0, math.inf, "m", open_lo=True)
+    return check_scalar(value, "depth_m", 0.0, math.inf, "m", open_lo=True)
 
 
 def wavenumber(omega: Any, depth_m: float = POOL_DEPTH_M) -> np.ndarray:
@@ -138,7 +93,7 @@ class RegularWave:
     depth_m: float = POOL_DEPTH_M
 
     def __post_init__(self) -> None:
-        _set_scalars(
+        set_scalar_fields(
             self,
             "",
             frequency_hz=(0.0, math.inf, "Hz", True),
@@ -174,7 +129,7 @@ class JonswapSea:
     depth_m: float = POOL_DEPTH_M
 
     def __post_init__(self) -> None:
-        _set_scalars(
+        set_scalar_fields(
             self,
             "",
             hs_m=(0.0, math.inf, "m"),
@@ -328,7 +283,7 @@ def realise(
 def wave_elevation(field: WaveField, t: Any, x: Any, y: Any) -> np.ndarray:
     """``zeta(x, y, t)`` [m] at inertial points; ``t``, ``x``, ``y`` [s, m, m] broadcast with
     ``field.batch_shape``; returns their broadcast shape."""
-    _check_field(field)
+    check_wave_field(field)
     t, x, y = (
         np.asarray(as_float_array(v, n))[..., None] for v, n in ((t, "t"), (x, "x"), (y, "y"))
     )
@@ -343,327 +298,10 @@ def wave_elevation(field: WaveField, t: Any, x: Any, y: Any) -> np.ndarray:
     return np.sum(field.amplitude_m * np.cos(theta), axis=-1)
 
 
-def _check_field(field: Any) -> None:
+def check_wave_field(field: Any) -> None:
+    """A ``ValueError`` unless ``field`` is a :class:`WaveField` (the check of every function
+    that takes one)."""
     if not isinstance(field, WaveField):
         raise ValueError(
             f"field must be a WaveField (from waves.realise), got {type(field).__name__}"
         )
-
-
-# ---------------------------------------------------------------------------- the hull
-@dataclass(frozen=True)
-class Hull:
-    """Waterplane and hydrostatics of the TransBoat as the waves see it (no drawing is published:
-    dimensions chosen to match Table I, see ``docs/design/effects.md``).
-
-    The waterplane is five wall-sided rectangles at one draft: a square main hull at the centre
-    and four outriggers whose centres sit at ``L = l + 0.4435`` on the body axes (stern, starboard,
-    bow, port: thrusters 1-4), so the span is ``2 (L + outrigger_radial_m / 2)`` = 1.2 m at
-    ``l = 0`` and 2.2 m at ``l = 0.5`` m (Table I).
-
-    Attributes:
-        mass_kg: displacement (Table I: 42 kg) > 0.
-        main_length_m, main_width_m: main hull waterplane along body x / y > 0 [m].
-        outrigger_radial_m, outrigger_tangential_m: each outrigger's waterplane along / across
-            its arm > 0 [m].
-        cog_height_m: centre of gravity above the keel (``KG``) >= 0 [m].
-        water_density_kg_m3: > 0 (fresh water, the pool).
-        inertia_coefficient: scale on the horizontal Froude-Krylov loads (1: pure Froude-Krylov;
-            a Morison-type ``C_M = 1 + C_A`` accounts for diffraction), in [0, 3].
-        reflection_coefficient: ``R`` in the mean drift ``0.5 rho g a^2 B R^2``, in [0, 1]; ``None``
-            for Ursell's (1947) fixed thin barrier of the hull's draft, ``R(k T)``.
-    """
-
-    mass_kg: float = 42.0
-    main_length_m: float = 0.56
-    main_width_m: float = 0.56
-    outrigger_radial_m: float = 0.313
-    outrigger_tangential_m: float = 0.25
-    cog_height_m: float = 0.15
-    water_density_kg_m3: float = WATER_DENSITY
-    inertia_coefficient: float = 1.0
-    reflection_coefficient: float | None = None
-
-    def __post_init__(self) -> None:
-        pos = (0.0, math.inf, "", True)
-        _set_scalars(
-            self,
-            "hull.",
-            mass_kg=(0.0, math.inf, "kg", True),
-            main_length_m=pos,
-            main_width_m=pos,
-            outrigger_radial_m=pos,
-            outrigger_tangential_m=pos,
-            cog_height_m=(0.0, 10.0, "m"),
-            water_density_kg_m3=pos,
-            inertia_coefficient=(0.0, 3.0, ""),
-            reflection_coefficient=(0.0, 1.0, ""),
-        )
-
-    @property
-    def waterplane_area_m2(self) -> float:
-        return (
-            self.main_length_m * self.main_width_m
-            + 4.0 * self.outrigger_radial_m * self.outrigger_tangential_m
-        )
-
-    @property
-    def displacement_m3(self) -> float:
-        return self.mass_kg / self.water_density_kg_m3
-
-    @property
-    def draft_m(self) -> float:
-        """``T = volume / waterplane area`` [m]: wall-sided hulls, one draft for every ``l``."""
-        return self.displacement_m3 / self.waterplane_area_m2
-
-    def patches(self, L: Any) -> tuple[np.ndarray, np.ndarray]:
-        """Rectangles of the waterplane: centres ``(..., 5, 2)`` [m] (body x, y) for lever arms
-        ``L (...)`` [m], and sizes ``(5, 2)`` [m]; order main, stern, starboard, bow, port."""
-        L = np.asarray(L, dtype=np.float64)[..., None]
-        zero = np.zeros_like(L)
-        cx = np.concatenate([zero, -L, zero, L, zero], axis=-1)
-        cy = np.concatenate([zero, zero, L, zero, -L], axis=-1)
-        r, t = self.outrigger_radial_m, self.outrigger_tangential_m
-        sizes = np.array([[self.main_length_m, self.main_width_m], [r, t], [t, r], [r, t], [t, r]])
-        return np.stack([cx, cy], axis=-1), sizes
-
-
-#: The default hull (dimensions in ``docs/design/effects.md``).
-HULL = Hull()
-
-
-# ---------------------------------------------------------------------------- loads
-class WaveLoads(NamedTuple):
-    """Wave loads on each boat in the body frame (leading shape: the broadcast batch).
-
-    Attributes:
-        first_order: ``(..., 3)`` [N, N, N m] oscillating Froude-Krylov surge, sway, yaw.
-        drift: ``(..., 3)`` [N, N, N m] second-order mean drift (sum over components).
-        heel: ``(..., 2)`` [N m] roll and pitch exciting moments about the centre of gravity
-            (roll positive starboard down, pitch positive bow up), for :mod:`.attitude`.
-    """
-
-    first_order: np.ndarray
-    drift: np.ndarray
-    heel: np.ndarray
-
-
-def _sinc_pair(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``sin(u)/u`` and its derivative ``(u cos u - sin u)/u^2``, with their series near 0."""
-    small = np.abs(u) < 1e-3
-    us = np.where(small, 1.0, u)
-    sn, cs = np.sin(us), np.cos(us)
-    u2 = u * u
-    S = np.where(small, 1.0 - u2 / 6.0, sn / us)
-    dS = np.where(small, u * (u2 / 30.0 - 1.0 / 3.0), (us * cs - sn) / (us * us))
-    return S, dS
-
-
-def _depth_factors(k: np.ndarray, h: float, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Linear theory's pressure decay ``P(z) = cosh k(z+h) / cosh kh`` over a hull of draft ``T``.
-
-    Returns ``P(-T)`` (the bottom's Smith factor), ``d0 = int_{-T}^0 P dz`` [m] and
-    ``d1 = int_{-T}^0 z P dz`` [m^2], written with decaying exponentials so that deep water
-    (``h = inf``) and large ``k h`` stay finite.
-    """
-    e2h = np.zeros_like(k) if math.isinf(h) else np.exp(-2.0 * k * h)
-    eb = np.zeros_like(k) if math.isinf(h) else np.exp(-2.0 * k * (h - T))
-    den = 1.0 + e2h
-    eT = np.exp(-k * T)
-    tiny = k * T < 1e-6
-    ks = np.where(tiny, 1.0, k)
-    s_b = eT * (1.0 + eb) / den
-    d0 = np.where(tiny, T, ((1.0 - eT) + eT * eb - e2h) / (ks * den))
-    d1 = -1.0 / ks**2 + eT * (T / ks + 1.0 / ks**2) - e2h / ks**2 - eT * eb * (T / ks - 1.0 / ks**2)
-    d1 = np.where(tiny, -0.5 * T * T, d1 / den)
-    return s_b, d0, d1
-
-
-def _ursell_reflection(kT: np.ndarray) -> np.ndarray:
-    """Reflection coefficient of a fixed thin vertical barrier of draft ``T`` in deep water,
-    ``R = pi I1(kT) / sqrt(pi^2 I1(kT)^2 + K1(kT)^2)`` (Ursell 1947), with scaled Bessels."""
-    from scipy.special import i1e, k1e
-
-    x = np.maximum(kT, 0.0)
-    i, kk = i1e(x), k1e(np.where(x > 0, x, 1.0)) * np.exp(-2.0 * x)
-    return np.where(x > 0, math.pi * i / np.sqrt((math.pi * i) ** 2 + kk**2), 0.0)
-
-
-def _shadow(
-    centres: np.ndarray, sizes: np.ndarray, rel: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Width [m] and centroid [m] of the waterplane's projection across waves travelling at
-    ``rel`` (body frame): the union of the five rectangles' intervals on ``n = (-sin, cos)``."""
-    sn, cn = np.sin(rel)[..., None], np.cos(rel)[..., None]
-    mid = -centres[..., None, :, 0] * sn + centres[..., None, :, 1] * cn
-    half = 0.5 * (np.abs(sizes[:, 0] * sn) + np.abs(sizes[:, 1] * cn))
-    lo, hi = np.broadcast_arrays(mid - half, mid + half)
-    order = np.argsort(lo, axis=-1)
-    lo, hi = np.take_along_axis(lo, order, -1), np.take_along_axis(hi, order, -1)
-    reach = np.concatenate(
-        [np.full_like(hi[..., :1], -np.inf), np.maximum.accumulate(hi, axis=-1)[..., :-1]], axis=-1
-    )
-    start = np.maximum(lo, reach)
-    seg = np.clip(hi - start, 0.0, None)
-    width = seg.sum(axis=-1)
-    centroid = (seg * 0.5 * (start + hi)).sum(axis=-1) / np.where(width > 0, width, 1.0)
-    return width, centroid
-
-
-def _waterplane_transforms(
-    hull: Hull, kx: np.ndarray, ky: np.ndarray, L: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``int e^(-i k.s) dA``, and the imaginary parts of ``int x e^(-i k.s) dA``, ``int y ...``
-    over the five rectangles (body coordinates ``s``), for wave vectors ``(kx, ky)`` [rad/m].
-
-    For one rectangle of sides ``lx, ly`` at ``c`` they are ``A e^(-i k.c) Sx Sy`` and
-    ``A e^(-i k.c) Sy (c_x Sx + i lx/2 Sx')`` with ``S = sin(u)/u`` at ``u = k_x lx / 2`` etc.;
-    the outriggers come in pairs at ``+-L``, so the sums are real (respectively imaginary).
-    """
-    m, w = hull.main_length_m, hull.main_width_m
-    r, t, Ao = (
-        hull.outrigger_radial_m,
-        hull.outrigger_tangential_m,
-        hull.outrigger_radial_m * hull.outrigger_tangential_m,
-    )
-    Am = m * w
-    sxm, dxm = _sinc_pair(0.5 * m * kx)
-    sym, dym = _sinc_pair(0.5 * w * ky)
-    sxr, dxr = _sinc_pair(0.5 * r * kx)
-    syr, dyr = _sinc_pair(0.5 * r * ky)
-    sxt, dxt = _sinc_pair(0.5 * t * kx)
-    syt, dyt = _sinc_pair(0.5 * t * ky)
-    cx, sx = np.cos(kx * L), np.sin(kx * L)  # bow / stern pair on the x axis
-    cy, sy = np.cos(ky * L), np.sin(ky * L)  # starboard / port pair on the y axis
-    I0 = Am * sxm * sym + 2.0 * Ao * (sxr * syt * cx + sxt * syr * cy)
-    Ixi = Am * sym * 0.5 * m * dxm + Ao * (
-        syt * (r * dxr * cx - 2.0 * L * sxr * sx) + syr * t * dxt * cy
-    )
-    Iyi = Am * sxm * 0.5 * w * dym + Ao * (
-        sxt * (r * dyr * cy - 2.0 * L * syr * sy) + sxr * t * dyt * cx
-    )
-    return I0, Ixi, Iyi
-
-
-def _check_loads_args(
-    field: Any, q: Any, l: Any, hull: Any, params: TransBoatParams
-) -> tuple[np.ndarray, np.ndarray]:
-    _check_field(field)
-    if not isinstance(hull, Hull):
-        raise ValueError(f"hull must be a Hull, got {type(hull).__name__}")
-    if field.depth_m <= hull.draft_m:
-        raise ValueError(
-            f"field.depth_m = {field.depth_m} m must exceed the hull's draft {hull.draft_m:.4f} m"
-        )
-    q = as_float_array(q, "q")
-    check_last_axis(q, 6, "q", "[x, y, psi, u, v, r] in [m, m, rad, m/s, m/s, rad/s]")
-    check_finite(q, "q")
-    return q, params.lever_arm(params.check_expansion(l, "l"))
-
-
-def oscillating_loads(
-    field: WaveField,
-    t: Any,
-    q: Any,
-    l: Any,
-    hull: Hull = HULL,
-    params: TransBoatParams = PAPER_PARAMS,
-) -> tuple[np.ndarray, np.ndarray]:
-    """First-order (linear Froude-Krylov) wave loads: ``(tau (..., 3), heel (..., 2))``.
-
-    The incident wave's pressure ``p = rho g zeta P(z)`` on the wall-sided hulls, integrated
-    analytically over each rectangle, so that a hull long compared with the wavelength averages
-    the wave out by ``sinc(k_x l_x / 2) sinc(k_y l_y / 2)``:
-
-    * ``tau`` [N, N, N m] body frame: surge, sway ``-C_M rho g d0 int grad(zeta) dA``;
-      yaw ``-C_M rho g d0 int (x d_y - y d_x) zeta dA``;
-    * ``heel`` [N m], roll (starboard down) and pitch (bow up) about the centre of gravity: the
-      bottom pressure ``rho g P(-T) int (-y, x) zeta dA`` plus the moment of the horizontal load,
-      whose centre of pressure lies ``-d1/d0`` below the waterline; in long waves the two sum to
-      ``rho g V GM`` times the wave slope (the boat follows the surface).
-
-    Args:
-        field: the realisation (:func:`realise`); its batch shape broadcasts with the boats'.
-        t: time [s], scalar or per boat. q: ``(..., 6)`` [m, m, rad, m/s, m/s, rad/s].
-        l: expansion [m] in the range of ``params``. hull, params: geometry and ``L(l)``.
-    """
-    q, L = _check_loads_args(field, q, l, hull, params)
-    t = as_float_array(t, "t")
-    check_finite(t, "t")
-    a, w, k = field.amplitude_m, field.omega_rad_s, field.wavenumber_rad_m
-    beta = field.direction_rad
-    rel = beta - q[..., 2, None]
-    kx, ky = k * np.cos(rel), k * np.sin(rel)
-    theta = (
-        w * t[..., None]
-        + field.phase_rad
-        - k * (np.cos(beta) * q[..., 0, None] + np.sin(beta) * q[..., 1, None])
-    )
-    a_cos, a_sin = a * np.cos(theta), a * np.sin(theta)
-    I0, Ixi, Iyi = _waterplane_transforms(hull, kx, ky, L[..., None])
-    T = hull.draft_m
-    rho_g = hull.water_density_kg_m3 * GRAVITY
-    s_b, d0, d1 = _depth_factors(k, field.depth_m, T)
-    horiz = -rho_g * hull.inertia_coefficient * d0
-    X = horiz * kx * I0 * a_sin
-    Y = horiz * ky * I0 * a_sin
-    N = horiz * (ky * Ixi - kx * Iyi) * a_cos
-    lever = (hull.cog_height_m - T) - d1 / d0  # below G, of each component's horizontal load
-    K = rho_g * s_b * Iyi * a_sin - lever * Y
-    M = -rho_g * s_b * Ixi * a_sin + lever * X
-    tau = np.stack([X.sum(-1), Y.sum(-1), N.sum(-1)], axis=-1)
-    return tau, np.stack([K.sum(-1), M.sum(-1)], axis=-1)
-
-
-def mean_drift(
-    field: WaveField, q: Any, l: Any, hull: Hull = HULL, params: TransBoatParams = PAPER_PARAMS
-) -> np.ndarray:
-    """Second-order mean wave drift ``(..., 3)`` [N, N, N m], body frame.
-
-    Per component (Maruo 1960; Longuet-Higgins 1977, for a body reflecting a fraction ``R`` of
-    the wave amplitude): ``0.5 rho g a^2 B R^2`` along its direction of propagation, with ``B``
-    the width of the waterplane's shadow across it (the gaps between the hulls let waves
-    through) and ``R`` the hull's reflection coefficient. It acts at the shadow's centroid,
-    which is the centre of the point-symmetric TransBoat, so its yaw moment vanishes. Depends on
-    the heading, not on time or position; the slowly varying (difference-frequency) part is
-    left out.
-    """
-    q, L = _check_loads_args(field, q, l, hull, params)
-    a, k = field.amplitude_m, field.wavenumber_rad_m
-    rel = field.direction_rad - q[..., 2, None]
-    centres, sizes = hull.patches(L)
-    width, centroid = _shadow(centres, sizes, rel)
-    if hull.reflection_coefficient is None:
-        R = _ursell_reflection(k * hull.draft_m)
-    else:
-        R = hull.reflection_coefficient
-    Fd = 0.5 * hull.water_density_kg_m3 * GRAVITY * a * a * width * R * R
-    return np.stack(
-        [(Fd * np.cos(rel)).sum(-1), (Fd * np.sin(rel)).sum(-1), -(Fd * centroid).sum(-1)], axis=-1
-    )
-
-
-def wave_loads(
-    field: WaveField,
-    t: Any,
-    q: Any,
-    l: Any,
-    hull: Hull = HULL,
-    params: TransBoatParams = PAPER_PARAMS,
-) -> WaveLoads:
-    """All wave loads at once: :func:`oscillating_loads` and :func:`mean_drift`."""
-    tau, heel = oscillating_loads(field, t, q, l, hull, params)
-    return WaveLoads(tau, mean_drift(field, q, l, hull, params), heel)
-
-
-def wave_forces(
-    field: WaveField,
-    t: Any,
-    q: Any,
-    l: Any,
-    hull: Hull = HULL,
-    params: TransBoatParams = PAPER_PARAMS,
-) -> np.ndarray:
-    """Total planar wave force ``(..., 3)`` [N, N, N m], first order + mean drift (``tau_ext``)."""
-    loads = wave_loads(field, t, q, l, hull, params)
-    return loads.first_order + loads.drift

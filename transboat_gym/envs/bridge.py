@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from ..dynamics import kernels, mechanism
+from ..dynamics.hull import HULL
 from ..dynamics.params import HYDRO_NAMES, TransBoatParams, load_params
-from ..dynamics.waves import HULL
 from ..render.scene import BlockView, Scene
 from ..tasks import bridge as task
 from ..tasks.docking import DockingParams
@@ -32,7 +32,7 @@ from .boats import BoatBatch
 __all__ = ["BridgeCore", "BridgeEnv", "BridgeVectorEnv"]
 
 DEFAULT_MAX_EPISODE_STEPS = 6000
-_HULL_HALF0 = mechanism.CONTRACTED_BOAT_LENGTH_M / 2
+_HULL_HALF0 = mechanism.CONTRACTED_HALF_LENGTH_M
 _OPTIONS = (
     "form", "sea_state", "fidelity", "dt", "params", "randomize", "n_blocks", "design", "block",
     "docking", "reward_weights",
@@ -96,7 +96,7 @@ class BridgeCore(BoatBatch):
             reward_weights, task.BridgeWeights, "reward_weights"
         )
         design.check_fits(self.block, POOL_HALF_SIZE_M)
-        reach = POOL_HALF_SIZE_M - (_HULL_HALF0 + self.form.l_m)
+        reach = POOL_HALF_SIZE_M - mechanism.boat_half_length(self.form.l_m)
         if max(abs(design.start_x_m), abs(design.start_y_m)) + design.start_noise_m >= reach:
             raise ValueError(
                 "design.start_x_m / start_y_m (+- start_noise_m) put the hull at the pool wall; "

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..dynamics import mechanism
-from ..dynamics.waves import HULL
+from ..dynamics.hull import HULL
 from ..render.scene import DockView, Scene
 from ..tasks import docking as task
 from ..tasks.references import POOL_HALF_SIZE_M
@@ -28,7 +28,7 @@ from .boats import BoatBatch
 __all__ = ["DockingCore", "DockingEnv", "DockingVectorEnv"]
 
 DEFAULT_MAX_EPISODE_STEPS = 3000
-_HULL_HALF0 = mechanism.CONTRACTED_BOAT_LENGTH_M / 2
+_HULL_HALF0 = mechanism.CONTRACTED_HALF_LENGTH_M
 _OPTIONS = (
     "form", "sea_state", "fidelity", "dt", "params", "randomize", "attitude", "docking",
     "reward_weights",

@@ -124,7 +124,7 @@ class TrackingCore(BoatBatch):
         task.tracking_outputs(
             self.meas, self.q, self.l, self.t, b.points, b.cum, b.nseg, b.closed, b.speed,
             b.heading, self.slot, self.action, self.prev_action, 4, self._w,
-            refs.POOL_HALF_SIZE_M, mechanism.CONTRACTED_BOAT_LENGTH_M / 2, self.obs_low,
+            refs.POOL_HALF_SIZE_M, mechanism.CONTRACTED_HALF_LENGTH_M, self.obs_low,
             self.obs_high, self.obs, self.terms, self.reward, self.terminated, self.err,
         )  # fmt: skip
 

@@ -18,8 +18,8 @@ import numpy as np
 
 from ..dynamics import kernels as dyn
 from ..dynamics import mechanism
+from ..dynamics.hull import HULL
 from ..dynamics.params import load_params
-from ..dynamics.waves import HULL
 from ..envs.actions import check_action_batch, decode_actions, servo_expansion
 from ..envs.boats import BoatBatch
 from ..envs.bridge import _quadratic, _typed
@@ -33,7 +33,7 @@ from .layout import ConstructionDesign, Layout, parse_layout
 __all__ = ["MAX_BOATS", "ConstructionCore"]
 
 MAX_BOATS = 8
-_HULL_HALF0 = mechanism.CONTRACTED_BOAT_LENGTH_M / 2
+_HULL_HALF0 = mechanism.CONTRACTED_HALF_LENGTH_M
 _NO_CURRENT = np.zeros((2, 1))
 #: bounds of the neighbour features (present, dx, dy, sin, cos, du, dv, l) and
 #: (present, dx, dy, sin, cos, carried, placed)
@@ -99,7 +99,7 @@ class ConstructionCore:
         self.pred = d.predecessors(self.layout, M)
         self.depot = d.depot(M, self.block, POOL_HALF_SIZE_M)
         self._check_fits(np.concatenate([self.slots, self.depot]))
-        radius0 = _HULL_HALF0 + bb.form.l_m
+        radius0 = mechanism.boat_half_length(bb.form.l_m)
         spots = d.start_spots(
             np.concatenate([self.slots, self.depot]), self.block, radius0, POOL_HALF_SIZE_M
         )
@@ -198,7 +198,7 @@ class ConstructionCore:
         self.q[:3, K:] = self.depot.T
         self.l[:] = self.boats.form.l_m
         self.coef[:K] = self._base
-        self.radius[:K] = _HULL_HALF0 + self.l
+        self.radius[:K] = mechanism.boat_half_length(self.l)
         for arr in (self.t, self.steps, self.action, self.energy, self.terms, self.reward,
                     self.place_err, self.tau):  # fmt: skip
             arr[...] = 0
@@ -236,7 +236,7 @@ class ConstructionCore:
         if bb.form.free:
             l_mid = self._l_mid
             servo_expansion(self.action, 4, self.l, bb._servo_step, l_mid)
-            self.radius[:K] = _HULL_HALF0 + self.l
+            self.radius[:K] = mechanism.boat_half_length(self.l)
         self.l_step[:K] = l_mid
         # every boat and block of the env in one call of the Fossen kernel
         dyn.plant_step_soa(

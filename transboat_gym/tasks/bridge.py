@@ -54,9 +54,10 @@ import numpy as np
 from numba import njit
 
 from ..dynamics.drag import load_realistic_drag
+from ..dynamics.hull import HULL
 from ..dynamics.mechanism import boat_length
 from ..dynamics.params import PAPER_PARAMS
-from ..dynamics.waves import HULL, WATER_DENSITY
+from ..dynamics.water import WATER_DENSITY
 from .docking import ARM0, HEIGHT, capture_ok, magnet_pull
 
 __all__ = [
@@ -97,7 +98,7 @@ OBS_LOW[13:] = 0.0
 
 def _boat_reference() -> tuple[float, float]:
     """The contracted boat's linear damping per wetted area [kg/(s m^2)] (Table II's ``X_u``
-    over the wetted area of ``waves.HULL`` at its draft) and the drag coefficient its identified
+    over the wetted area of ``hull.HULL`` at its draft) and the drag coefficient its identified
     quadratic drag implies on its submerged frontal area (``dynamics.drag``, 1.2 m x draft)."""
     h = HULL
     area = h.main_length_m * h.main_width_m + 4 * h.outrigger_radial_m * h.outrigger_tangential_m
