@@ -130,19 +130,29 @@ def latency(repeats: int, budget: float) -> None:
     q, f = d["q"][0], d["f"][0]
     coef, L0 = kernels.coefficients(PAPER_PARAMS)
     c0 = coef[0]
+    q1, f1, o1, l1 = q[None].copy(), f[None].copy(), np.empty((1, 6)), np.array([0.25])
     rows = [
+        ("np.add of two (6,) arrays", lambda: np.add(q, q)),
         ("empty numba call, same arguments", lambda: noop(q, f, 0.25, 0.05, c0, L0)),
         ("kernels.paper_step_single", lambda: kernels.paper_step_single(q, f, 0.25, 0.05, c0, L0)),
-        ("kernels.paper_step_aos (N = 1)", None),
+        (
+            "kernels.paper_step_single_into",
+            lambda: kernels.paper_step_single_into(q, f, 0.25, 0.05, c0, L0, o1[0]),
+        ),
+        (
+            "kernels.paper_step_aos (N = 1)",
+            lambda: kernels.paper_step_aos(q1, f1, l1, 0.05, coef, L0, o1),
+        ),
         ("dynamics.step, one boat (checked)", lambda: step(q, f, 0.25, 0.05)),
         ("dynamics.step_plant, one boat", lambda: step_plant(q, f, 0.25, 0.05, tau_ext=[1, 0, 0])),
         ("fossen.step_reference, one boat", lambda: fossen.step_reference(q, f, 0.25, 0.05)),
     ]
-    q1, f1, o1, l1 = q[None].copy(), f[None].copy(), np.empty((1, 6)), np.array([0.25])
-    rows[2] = (rows[2][0], lambda: kernels.paper_step_aos(q1, f1, l1, 0.05, coef, L0, o1))
-    print("\nsingle-boat latency (us per step)")
+    print("\nsingle-boat latency (us per step; x np.add: the ratio to the first row, same run)")
+    ref = None
     for name, fn in rows:
-        print(f"  {name:<36} {best_time(fn, repeats, budget) * 1e6:8.2f}")
+        t = best_time(fn, repeats, budget)
+        ref = ref or t
+        print(f"  {name:<36} {t * 1e6:8.2f}  {t / ref:7.1f}x np.add")
 
 
 def _run(code: str, env: dict[str, str]) -> list[float]:

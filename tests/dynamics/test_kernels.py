@@ -8,6 +8,7 @@ Timing lives in ``benchmarks/bench_dynamics.py``.
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -18,7 +19,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from transboat_gym.dynamics import PAPER_PARAMS, TransBoatParams, fossen, kernels, step, step_plant
+from transboat_gym.dynamics import (
+    PAPER_PARAMS,
+    TransBoatParams,
+    api,
+    fossen,
+    kernels,
+    step,
+    step_plant,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 PI_110 = Decimal(
@@ -168,7 +177,12 @@ def test_single_boat_path_equals_batched() -> None:
         [kernels.paper_step_single(q[i], f[i], l[i], 0.05, coef[0], L0) for i in range(n)]
     )
     assert np.array_equal(single, batched)
+    into = np.empty((n, 6))
+    for i in range(n):
+        assert not kernels.paper_step_single_into(q[i], f[i], l[i], 0.05, coef[0], L0, into[i])
+    assert np.array_equal(into, batched)
     assert np.array_equal(step(q[7], f[7], float(l[7]), 0.05), batched[7])
+    assert np.array_equal(step(q[8], f[8], float(l[8]), 0.05), batched[8])  # the fast path
 
 
 def test_kernels_count_non_finite_boats() -> None:
@@ -315,6 +329,51 @@ def test_step_names_the_bad_argument(bad: dict, message: str) -> None:
         step_plant(**args, tau_ext=np.zeros(3))
 
 
+ONE_BOAT_INPUTS = [
+    {},
+    {"q": np.array([0.1, 0.2, np.nan, 0.0, 0.0, 0.0])},
+    {"f": np.array([0.0, np.inf, 0.0, 0.0])},
+    {"q": np.zeros(5)},
+    {"f": np.zeros(5)},
+    {"l": 0.6},
+    {"l": math.nan},
+    {"l": 0.5},
+    {"l": np.float64(0.2)},
+    {"dt": 0.0},
+    {"dt": math.inf},
+    {"dt": math.nan},
+    {"dt": 1},
+    {"q": np.zeros(6, dtype=np.float32)},
+    {"q": np.zeros(12)[::2]},
+    {"f": np.zeros(4, dtype=np.int64)},
+    {"q": np.array([1.7e308, 0.0, 0.0, 1e308, 0.0, 0.0])},  # overflows: no error
+    {"q": [0.1, 0.2, 0.3, 0.0, 0.0, 0.0]},
+]
+
+
+@pytest.mark.parametrize("bad", ONE_BOAT_INPUTS)
+def test_one_boat_fast_path_is_the_checked_path(bad: dict) -> None:
+    """``step`` on one boat with the previous call's parameters skips the lookups: the same
+    numbers and the same errors as the path that does them (other parameters, equal values)."""
+    args = {"q": np.array([0.3, -0.2, 1.0, 0.4, 0.1, -0.3]), "f": np.ones(4), "l": 0.2, "dt": 0.05}
+    args.update(bad)
+    other = PAPER_PARAMS.replace()
+    results = []
+    for params in (other, PAPER_PARAMS):
+        step(np.zeros(6), np.zeros(4), 0.1, 0.05, PAPER_PARAMS)  # primes the fast path
+        assert api._ONE_BOAT[0] is PAPER_PARAMS
+        try:
+            with np.errstate(all="ignore"):
+                results.append(step(**args, params=params))
+        except ValueError as exc:
+            results.append(str(exc))
+    slow, fast = results
+    if isinstance(slow, str):
+        assert fast == slow
+    else:
+        assert np.array_equal(fast, slow, equal_nan=True) and fast.shape == (6,)
+
+
 def test_step_returns_an_overflow_like_the_reference() -> None:
     q = np.array([1.7e308, 0.0, 0.0, 1e308, 0.0, 0.0])  # finite, but x overflows in one step
     with np.errstate(all="ignore"):
@@ -325,7 +384,12 @@ def test_step_returns_an_overflow_like_the_reference() -> None:
 
 # ---------------------------------------------------------------------------- build contracts
 def test_every_kernel_is_disk_cached() -> None:
-    for disp in (kernels._drive, kernels._drive_parallel, kernels.paper_step_single):
+    for disp in (
+        kernels._drive,
+        kernels._drive_parallel,
+        kernels.paper_step_single,
+        kernels.paper_step_single_into,
+    ):
         assert disp._cache.__class__.__name__ == "FunctionCache", disp
 
 

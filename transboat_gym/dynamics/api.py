@@ -5,7 +5,10 @@ Both take rows (``q (..., 6)``), check them, and run the compiled kernels of :mo
 arranged to cost little: shapes, ``l`` and ``dt`` are checked up front, but the NaN/inf check
 of ``q`` and ``f`` is done on the output (a NaN or inf anywhere in them makes the new state
 non-finite), and only then are the inputs searched to name the argument. The errors, and the
-order in which several would be reported, are those of the plain checks.
+order in which several would be reported, are those of the plain checks. One boat given as
+float64 arrays, ``l`` and ``dt`` as floats and the parameters of the previous one-boat call
+(the common case: a controller's model, a test) is checked by a few comparisons and stepped in
+~1.5 us, half of it the compiled call.
 """
 
 from __future__ import annotations
@@ -30,6 +33,12 @@ _EXTRAS = (
 _ZERO = {3: np.zeros((1, 3)), 2: np.zeros((1, 2))}
 
 _kernels: Any = None
+_F64 = np.dtype(np.float64)
+_NDARRAY, _INF, _empty = np.ndarray, math.inf, np.empty  # module constants: fewer lookups
+#: What the last one-boat :func:`step` with shared parameters took from them, so that the next
+#: with the same object skips every lookup:
+#: ``[params, coef (6, K), L0, l_min_m, l_max_m, kernels.paper_step_single_into]``.
+_ONE_BOAT: list[Any] = [None, None, 0.0, 0.0, 0.0, None]
 
 
 def load_kernels() -> Any:
@@ -67,8 +76,7 @@ def _plain(arr: np.ndarray) -> np.ndarray:
     Numba compiles a new specialisation (seconds) for each array layout and read-only flag it
     meets; the kernels never write their inputs.
     """
-    flags = arr.flags
-    if flags.c_contiguous and flags.writeable and flags.aligned:
+    if arr.flags.carray:  # C-contiguous, aligned and writeable
         return arr
     return np.array(arr, order="C")
 
@@ -153,13 +161,34 @@ def step(q: Any, f: Any, l: Any, dt: float, params: TransBoatParams = PAPER_PARA
         ValueError: naming the argument, for a wrong shape, a NaN/inf entry, ``l`` out of range
             or a non-positive ``dt``.
     """
+    one = _ONE_BOAT
+    if (  # the one-boat fast path: exactly what the checks below let through to the same call
+        params is one[0]
+        and type(q) is _NDARRAY
+        and type(f) is _NDARRAY
+        and type(l) is float
+        and type(dt) is float
+        and one[3] <= l <= one[4]
+        and 0.0 < dt < _INF
+        and q.shape == (6,)
+        and f.shape == (4,)
+        and q.dtype is _F64
+        and f.dtype is _F64
+        and q.flags.carray  # C-contiguous, aligned and writeable: what _plain passes through
+        and f.flags.carray
+    ):
+        out = _empty(6)
+        if one[5](q, f, l, dt, one[1], one[2], out):
+            _check_finite_inputs(q, f)  # NaN or inf somewhere (or a harmless overflow)
+        return out
     q, f, l, dt = _prepare(q, f, l, dt, params)
     lshape = np.shape(l)
     coef, L0, pshape = load_kernels().cached_coefficients(params)
     if q.ndim == 1 and f.ndim == 1 and not lshape and not pshape:
-        out = _kernels.paper_step_single(_plain(q), _plain(f), float(l), dt, coef[0], L0)
-        if not math.isfinite(out.dot(out)):  # NaN or inf somewhere (or a harmless overflow)
-            _check_finite_inputs(q, f)
+        out, kernel = np.empty(6), _kernels.paper_step_single_into
+        if kernel(_plain(q), _plain(f), float(l), dt, coef[0], L0, out):
+            _check_finite_inputs(q, f)  # NaN or inf somewhere (or a harmless overflow)
+        _ONE_BOAT[:] = (params, coef[0], L0, params.l_min_m, params.l_max_m, kernel)
         return out
     shapes = {"q": q.shape[:-1], "f": f.shape[:-1], "l": lshape, "params": pshape}
     batch = _batch_shape(*shapes.values())

@@ -15,7 +15,8 @@ Entry points (none checks its inputs; ``dynamics.step`` is the checked one):
   threads (opt-in).
 * :func:`paper_step_aos` - the same on rows ``(N, 6)`` / ``(N, 4)`` (used by ``dynamics.step``).
 * :func:`plant_step_soa`, :func:`plant_step_aos` - with ``tau_ext``, ``current``, ``quad_drag``.
-* :func:`paper_step_single` - one boat, the lowest-latency path (a jitted function).
+* :func:`paper_step_single` - one boat, the lowest-latency path (a jitted function);
+  :func:`paper_step_single_into` the same into a given ``out`` (used by ``dynamics.step``).
 * :func:`coefficients` - a ``TransBoatParams`` as the ``(coef, L0)`` pair the kernels take.
 * :func:`composed_step` - one control step of the composed plant (``plant.plant_step``:
   thrust lag, waves, current, drag, roll and pitch over its sub-steps), with
@@ -59,6 +60,7 @@ __all__ = [
     "pack_components",
     "paper_step_aos",
     "paper_step_single",
+    "paper_step_single_into",
     "paper_step_soa",
     "paper_step_soa_parallel",
     "plant_constants",
@@ -495,14 +497,9 @@ def _drive_parallel(q, f, l, dt, coef, L0, out, nch):
     return bad
 
 
-@njit(**_OPTS)
-def paper_step_single(q, f, l, dt, coef, L0):
-    """One boat, lowest latency: ``q (6,)``, ``f (4,)``, ``l`` float, ``coef (6, K)``.
-
-    ``coef = coefficients(params)[0][0]`` for shared parameters.
-
-    Returns the new state ``(6,)``, the same numbers as the batched kernels.
-    """
+@njit(**_INLINE)
+def _single_rk4(q, f, l, dt, coef, L0):
+    """The new state of one boat as six floats: Eq. (18) by Horner, Eq. (6), then the RK4."""
     h = np.empty(6)
     for a in range(6):
         acc = coef[a, 0]
@@ -513,11 +510,31 @@ def paper_step_single(q, f, l, dt, coef, L0):
     f1, f2, f3, f4 = f[0], f[1], f[2], f[3]
     X, Y, N = f2 + f4, f1 + f3, (l + L0) * (f3 + f4 - f1 - f2)
     p = (X * i1, Y * i2, N * i3, a1, b1, a2, b2, a3, b3)
+    return _paper_rk4(q[0], q[1], q[2], q[3], q[4], q[5], p, dt)
+
+
+@njit(**_OPTS)
+def paper_step_single(q, f, l, dt, coef, L0):
+    """One boat, lowest latency: ``q (6,)``, ``f (4,)``, ``l`` float, ``coef (6, K)``.
+
+    ``coef = coefficients(params)[0][0]`` for shared parameters.
+
+    Returns the new state ``(6,)``, the same numbers as the batched kernels.
+    """
     out = np.empty(6)
-    out[0], out[1], out[2], out[3], out[4], out[5] = _paper_rk4(
-        q[0], q[1], q[2], q[3], q[4], q[5], p, dt
-    )
+    out[0], out[1], out[2], out[3], out[4], out[5] = _single_rk4(q, f, l, dt, coef, L0)
     return out
+
+
+@njit(**_OPTS)
+def paper_step_single_into(q, f, l, dt, coef, L0, out):
+    """:func:`paper_step_single` written into ``out (6,)``; returns True if the new state is not
+    finite (or, harmlessly, overflows when summed), else False. Faster than returning the array
+    (no array to box, and the finiteness comes with it): ``dynamics.step``'s one-boat path."""
+    x, y, psi, u, v, r = _single_rk4(q, f, l, dt, coef, L0)
+    out[0], out[1], out[2], out[3], out[4], out[5] = x, y, psi, u, v, r
+    t = x + y + psi + u + v + r
+    return (t - t) != 0.0
 
 
 # ---------------------------------------------------------------------------- parameters
