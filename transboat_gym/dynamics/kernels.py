@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 import weakref
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -52,11 +53,12 @@ from .params import TransBoatParams
 __all__ = [
     "BLOCK",
     "CHUNK",
-    "PLANT_CONSTANTS",
     "WAVE_PACK_ROWS",
+    "PlantConstants",
     "cached_coefficients",
     "coefficients",
     "composed_step",
+    "constants_array",
     "pack_components",
     "paper_step_aos",
     "paper_step_single",
@@ -598,30 +600,67 @@ WAVE_PACK_ROWS = (
     "cos_direction", "sin_direction", "horiz", "rho_g_sb", "lever", "drift_scale", "reflection",
 )  # fmt: skip
 
-#: Entries of the constants vector ``hc`` of :func:`composed_step` (:func:`plant_constants`).
-PLANT_CONSTANTS = (
-    "half_main_length", "half_main_width", "half_radial", "half_tangential",
-    "main_length", "main_width", "radial", "tangential", "main_area", "outrigger_area",
-    "rho_g", "v_gm", "mc_k2", "outrigger_mass", "radial2_12", "tangential2_6", "one_plus_added",
-    "zeta", "sqrt_1_zeta2", "heel_lever",
-    "area0", "area1", "area2", "area3", "area4",
-    "own_roll0", "own_roll1", "own_roll2", "own_roll3", "own_roll4",
-    "own_pitch0", "own_pitch1", "own_pitch2", "own_pitch3", "own_pitch4",
-    "current_vx", "current_vy", "shear_xx", "shear_xy", "shear_yx", "shear_yy",
-    "modulation", "modulation_period",
-)  # fmt: skip
-# their indices (module constants: numba folds them, it cannot read a dict)
-(
-    _HC_HM, _HC_HW, _HC_HR, _HC_HT, _HC_M, _HC_W, _HC_R, _HC_T, _HC_AM, _HC_AO,
-    _HC_RHOG, _HC_VGM, _HC_MCK2, _HC_MO, _HC_R12, _HC_T6, _HC_ADD, _HC_ZETA, _HC_SQ, _HC_LEV,
-) = range(20)  # fmt: skip
-_HC_AREA, _HC_OWN_R, _HC_OWN_P, _HC_CUR = 20, 25, 30, 35
+
+class PlantConstants(NamedTuple):
+    """The scalars :func:`composed_step` reads of the hull, roll and pitch and the current
+    (``hc``, from :func:`plant_constants`): each the sub-expression attitude.py, wave_loads.py and
+    current.py form of them, formed the same way. It crosses into :func:`composed_step` as the
+    flat array :func:`constants_array` makes of it (numba types a tuple argument in Python, ~5 us
+    a call for this one; an array's type is read in ~0.1 us), and :func:`_constants` rebuilds
+    it inside, where its fields are struct members, as cheap to read as the array's entries.
+
+    Attributes (SI units; ``Hull`` lengths ``main_length``, ``main_width``, ``radial``,
+    ``tangential`` [m] and their halves ``half_*``):
+        main_area, outrigger_area: waterplane areas [m^2]. rho_g: ``rho g`` [N/m^3].
+        v_gm: ``V (KB - KG)`` [m^4]. mc_k2: ``m_c k^2`` [kg m^2] of the central mass.
+        outrigger_mass: ``m_o`` [kg]. radial2_12, tangential2_6: ``r^2/12``, ``2 t^2/12`` [m^2].
+        one_plus_added: ``1 +`` added-inertia ratio. zeta, sqrt_1_zeta2: damping ratio and
+        ``sqrt(1 - zeta^2)``. heel_lever: thrust heel lever [m].
+        area, own_roll, own_pitch: per waterplane rectangle (``hull.patches``' order), its area
+        [m^2] and its own second moments about the roll and pitch axes [m^4].
+        current_vx, current_vy: uniform current [m/s]; shear_xx .. shear_yy: its gradient
+        [1/s]; modulation, modulation_period: its relative modulation and period [s].
+    """
+
+    half_main_length: float
+    half_main_width: float
+    half_radial: float
+    half_tangential: float
+    main_length: float
+    main_width: float
+    radial: float
+    tangential: float
+    main_area: float
+    outrigger_area: float
+    rho_g: float
+    v_gm: float
+    mc_k2: float
+    outrigger_mass: float
+    radial2_12: float
+    tangential2_6: float
+    one_plus_added: float
+    zeta: float
+    sqrt_1_zeta2: float
+    heel_lever: float
+    area: tuple[float, float, float, float, float]
+    own_roll: tuple[float, float, float, float, float]
+    own_pitch: tuple[float, float, float, float, float]
+    current_vx: float
+    current_vy: float
+    shear_xx: float
+    shear_xy: float
+    shear_yx: float
+    shear_yy: float
+    modulation: float
+    modulation_period: float
+
+
 _TWO_PI = 2.0 * math.pi
 _SIXTH, _THIRTIETH, _THIRD = 1.0 / 6.0, 1.0 / 30.0, 1.0 / 3.0
 
 
-def plant_constants(hull, attitude, current) -> np.ndarray:
-    """The ``hc`` vector of :func:`composed_step` from a ``hull.Hull``, an
+def plant_constants(hull, attitude, current) -> PlantConstants:
+    """The :class:`PlantConstants` of :func:`composed_step` from a ``hull.Hull``, an
     ``attitude.AttitudeParams`` (or ``None``) and a ``current.Current`` (or ``None``).
 
     Each entry is the sub-expression attitude.py and wave_loads.py form from these scalars, formed
@@ -654,9 +693,6 @@ def plant_constants(hull, attitude, current) -> np.ndarray:
         "sqrt_1_zeta2": math.sqrt(1.0 - zeta * zeta),
         "heel_lever": 0.0 if att is None else att.thrust_heel_lever_m,
     }  # fmt: skip
-    for i in range(5):
-        values[f"area{i}"] = area[i]
-        values[f"own_roll{i}"], values[f"own_pitch{i}"] = own[0, i], own[1, i]
     if current is not None:
         (values["current_vx"], values["current_vy"]) = current.velocity_mps
         g = current.shear_per_s
@@ -664,7 +700,37 @@ def plant_constants(hull, attitude, current) -> np.ndarray:
         values.update(modulation=current.modulation, modulation_period=current.modulation_period_s)
     else:
         values.update(modulation_period=1.0)
-    return np.array([float(values.get(name, 0.0)) for name in PLANT_CONSTANTS])
+    rows = {"area": area, "own_roll": own[0], "own_pitch": own[1]}
+    return PlantConstants(
+        **{
+            name: tuple(float(x) for x in rows[name])
+            if name in rows
+            else float(values.get(name, 0.0))
+            for name in PlantConstants._fields
+        }
+    )
+
+
+def constants_array(hc: PlantConstants) -> np.ndarray:
+    """``hc`` as the float64 vector :func:`composed_step` takes: its fields in order, each
+    5-tuple expanded in place (:func:`_constants` reads it back)."""
+    flat: list[float] = []
+    for value in hc:
+        flat.extend(value if isinstance(value, tuple) else (value,))
+    return np.array(flat, dtype=np.float64)
+
+
+@njit(**_INLINE)
+def _constants(a):
+    """:func:`constants_array`'s vector back as a :class:`PlantConstants` (inside the kernel)."""
+    return PlantConstants(
+        a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8], a[9],
+        a[10], a[11], a[12], a[13], a[14], a[15], a[16], a[17], a[18], a[19],
+        (a[20], a[21], a[22], a[23], a[24]),
+        (a[25], a[26], a[27], a[28], a[29]),
+        (a[30], a[31], a[32], a[33], a[34]),
+        a[35], a[36], a[37], a[38], a[39], a[40], a[41], a[42],
+    )  # fmt: skip
 
 
 def pack_components(rows) -> np.ndarray:
@@ -721,7 +787,7 @@ def _wave_phases(src, o, nj, x, y, sp, cp, t, w):
 def _waterplane_factors(nj, L, hc, w):
     """Passes 2 and 3: the factors of wave_loads._waterplane_transforms along x, then along y.
     ``1/(c kx)`` as ``(1/c)(1/kx)``: one division per direction, not three."""
-    hm, hw, hr, ht = hc[_HC_HM], hc[_HC_HW], hc[_HC_HR], hc[_HC_HT]
+    hm, hw, hr, ht = hc.half_main_length, hc.half_main_width, hc.half_radial, hc.half_tangential
     ihm, ihw, ihr, iht = 1.0 / hm, 1.0 / hw, 1.0 / hr, 1.0 / ht
     for j in range(nj):
         kx = w[_TMP + j]
@@ -743,8 +809,8 @@ def _waterplane_factors(nj, L, hc, w):
 def _froude_krylov(src, o, nj, L, hc, w):
     """Pass 4: wave_loads._waterplane_transforms from the factors, then the loads X, Y, N, K, M of
     wave_loads.oscillating_loads per component into the result rows."""
-    m, wm, r, tt = hc[_HC_M], hc[_HC_W], hc[_HC_R], hc[_HC_T]
-    Am, Ao = hc[_HC_AM], hc[_HC_AO]
+    m, wm, r, tt = hc.main_length, hc.main_width, hc.radial, hc.tangential
+    Am, Ao = hc.main_area, hc.outrigger_area
     o = np.uint64(o)
     for j in range(np.uint64(nj)):
         kx, ky = w[_TMP + j], w[_TMP + CHUNK + j]
@@ -861,7 +927,7 @@ def _component_drift(src, o, nj, sp, cp, L, hc, w):
     projections across the waves (sorted by their lower ends, here by a branch-free sorting
     network), ``0.5 rho g a^2 B R^2`` at the shadow's centroid. Writes the surge, sway and yaw
     terms to the first three result rows."""
-    m, wm, r, t = hc[_HC_M], hc[_HC_W], hc[_HC_R], hc[_HC_T]
+    m, wm, r, t = hc.main_length, hc.main_width, hc.radial, hc.tangential
     o = np.uint64(o)
     for j in range(np.uint64(nj)):
         cb, sb = src[o + 5 * CHUNK + j], src[o + 6 * CHUNK + j]
@@ -924,17 +990,17 @@ def _oscillators(w, nb, h, hc):
         for i in range(5):  # attitude._waterplane_inertia, centres (0, 0), (-L, 0), (0, L), ...
             ci_x = -L if i == 1 else (L if i == 3 else 0.0)
             ci_y = L if i == 2 else (-L if i == 4 else 0.0)
-            roll += hc[_HC_AREA + i] * (ci_y * ci_y) + hc[_HC_OWN_R + i]
-            pitch += hc[_HC_AREA + i] * (ci_x * ci_x) + hc[_HC_OWN_P + i]
-        inertia = hc[_HC_ADD] * (
-            hc[_HC_MCK2] + hc[_HC_MO] * (2.0 * (L * L + hc[_HC_R12]) + hc[_HC_T6])
+            roll += hc.area[i] * (ci_y * ci_y) + hc.own_roll[i]
+            pitch += hc.area[i] * (ci_x * ci_x) + hc.own_pitch[i]
+        inertia = hc.one_plus_added * (
+            hc.mc_k2 + hc.outrigger_mass * (2.0 * (L * L + hc.radial2_12) + hc.tangential2_6)
         )
         for axis in range(2):
-            K = hc[_HC_RHOG] * ((roll if axis == 0 else pitch) + hc[_HC_VGM])
+            K = hc.rho_g * ((roll if axis == 0 else pitch) + hc.v_gm)
             if not K > 0.0:
                 bad = 1
             wn = math.sqrt(K / inertia)
-            s, wd = hc[_HC_ZETA] * wn, wn * hc[_HC_SQ]
+            s, wd = hc.zeta * wn, wn * hc.sqrt_1_zeta2
             sn, c = sincos(wd * h)
             o = _OSC + axis * 7 * BLOCK + j
             w[o], w[o + BLOCK], w[o + 2 * BLOCK], w[o + 3 * BLOCK] = K, s, wd, wn * wn
@@ -958,8 +1024,8 @@ def _thrust_lag(w, nb, dec, mf):
 @njit(**_OPTS)
 def _current_rows(w, nb, tm, hc):
     """current.current_velocity at the lanes' positions and time ``time + tm``."""
-    vx0, vy0, gxx, gxy = hc[_HC_CUR], hc[_HC_CUR + 1], hc[_HC_CUR + 2], hc[_HC_CUR + 3]
-    gyx, gyy, mod, per = hc[_HC_CUR + 4], hc[_HC_CUR + 5], hc[_HC_CUR + 6], hc[_HC_CUR + 7]
+    vx0, vy0, gxx, gxy = hc.current_vx, hc.current_vy, hc.shear_xx, hc.shear_xy
+    gyx, gyy, mod, per = hc.shear_yx, hc.shear_yy, hc.modulation, hc.modulation_period
     for j in range(nb):
         x, y = w[_Q + j], w[_Q + BLOCK + j]
         vx = vx0 + (x * gxx + y * gxy)
@@ -973,7 +1039,7 @@ def _current_rows(w, nb, tm, hc):
 @njit(**_OPTS)
 def _attitude_rows(w, nb, hc):
     """attitude.attitude_step under the wave heel plus attitude.thrust_heel of the mean force."""
-    lev = hc[_HC_LEV]
+    lev = hc.heel_lever
     for j in range(nb):
         f1, f2 = w[_F + j], w[_F + BLOCK + j]
         f3, f4 = w[_F + 2 * BLOCK + j], w[_F + 3 * BLOCK + j]
@@ -1002,9 +1068,10 @@ def _horner_lane(coef, b, x):
 @njit(**_OPTS)
 def _composed_drive(
     q, time, thrust, att, f_cmd, l, h, substeps, coef, L0, tau_ext, f_min, f_max, tconst,
-    drag_x, drag_n, pack, ncomp, hc, has_waves, has_att, has_current,
+    drag_x, drag_n, pack, ncomp, hc_array, has_waves, has_att, has_current,
     q_out, thrust_out, att_out,
 ):  # fmt: skip
+    hc = _constants(hc_array)
     n = q_out.shape[0]
     w = np.empty(_PLANT_WORK)
     wq, wf = w[_Q:_F].reshape((6, BLOCK)), w[_F:_L].reshape((4, BLOCK))
@@ -1106,7 +1173,8 @@ def composed_step(
             (``zeros((1, 1))``: no quadratic drag).
         pack, ncomp: :func:`pack_components` of the ``ncomp`` wave components (``J``), ``N | 1``
             rows (unread without waves).
-        hc: :func:`plant_constants`. has_waves, has_att, has_current: which effects are on.
+        hc: ``constants_array(plant_constants(...))``. has_waves, has_att, has_current: which
+            effects are on.
         q_out, thrust_out, att_out: ``(N, 6)``, ``(N, 4)``, ``(N, 4)``, written.
 
     All arrays float64 and C-contiguous, nothing checked. Returns 0, or a bit set: 1 if a new

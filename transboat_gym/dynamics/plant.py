@@ -311,7 +311,7 @@ class _Plan(NamedTuple):
 
     coef: np.ndarray  # (P, 6, K)
     L0: float
-    hc: np.ndarray  # kernels.plant_constants
+    hc: np.ndarray  # kernels.constants_array(kernels.plant_constants(...))
     f_min: np.ndarray  # (P, 4)
     f_max: np.ndarray
     tconst: np.ndarray  # (4,)
@@ -364,7 +364,8 @@ def _make_plan(config: PlantConfig) -> _Plan | None:
         drag_x, drag_n = _rows2(d.X_uu), _rows2(d.N_rr)
         if d.l_min_m > p.l_min_m or d.l_max_m < p.l_max_m:
             drag_range = (d.l_min_m, d.l_max_m)
-    hc = load_kernels().plant_constants(config.hull, config.attitude, config.current)
+    k = load_kernels()
+    hc = k.constants_array(k.plant_constants(config.hull, config.attitude, config.current))
     return _Plan(coef, L0, hc, f_min, f_max, tconst, drag_x, drag_n, drag_range)
 
 
