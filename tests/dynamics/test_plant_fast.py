@@ -192,6 +192,19 @@ def test_scalar_expansion_and_a_single_tau_row(monkeypatch):
     _assert_close(a.attitude, b.attitude, "attitude")
 
 
+def test_the_plant_constants_cross_into_the_kernel_unchanged():
+    """``constants_array`` flattens the named tuple, the kernel's ``_constants`` rebuilds it."""
+    from transboat_gym.dynamics import kernels
+
+    current = Current(velocity_mps=(0.1, -0.05), shear_per_s=[[0.01, 0.02], [0.03, 0.04]])
+    for att, cur in ((None, None), (AttitudeParams(), current)):
+        hc = kernels.plant_constants(Hull(cog_height_m=0.1), att, cur)
+        flat = kernels.constants_array(hc)
+        assert flat.shape == (43,) and flat.dtype == np.float64
+        back = kernels._constants(flat)
+        assert type(back) is kernels.PlantConstants and back == hc
+
+
 def test_the_step_leaves_its_inputs_untouched(rng):
     config = PlantConfig.realistic()
     state = _random_state(config, rng, 4, np.full(4, 0.1))

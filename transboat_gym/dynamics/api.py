@@ -8,7 +8,7 @@ non-finite), and only then are the inputs searched to name the argument. The err
 order in which several would be reported, are those of the plain checks. One boat given as
 float64 arrays, ``l`` and ``dt`` as floats and the parameters of the previous one-boat call
 (the common case: a controller's model, a test) is checked by a few comparisons and stepped in
-~1.5 us, half of it the compiled call.
+~1 us, 0.6 us of it the compiled call (``benchmarks/bench_dynamics.py``).
 """
 
 from __future__ import annotations
