@@ -26,9 +26,10 @@ from transboat_gym.dynamics import PAPER_PARAMS, plant
 from transboat_gym.dynamics.attitude import AttitudeParams
 from transboat_gym.dynamics.current import Current
 from transboat_gym.dynamics.drag import QuadraticDrag, load_realistic_drag
+from transboat_gym.dynamics.hull import Hull
 from transboat_gym.dynamics.plant import PlantConfig, PlantState, plant_reset, plant_step
 from transboat_gym.dynamics.thrusters import ThrusterDynamics, ThrusterLimits
-from transboat_gym.dynamics.waves import Hull, JonswapSea, RegularWave, realise
+from transboat_gym.dynamics.waves import JonswapSea, RegularWave, realise
 
 RTOL = 1e-12
 STEPS = 6
@@ -189,6 +190,19 @@ def test_scalar_expansion_and_a_single_tau_row(monkeypatch):
     b, _ = plant_step(config, state, f, 0.4, 0.1, rng, tau, fast=False)
     _assert_close(a.q, b.q, "q")
     _assert_close(a.attitude, b.attitude, "attitude")
+
+
+def test_the_plant_constants_cross_into_the_kernel_unchanged():
+    """``constants_array`` flattens the named tuple, the kernel's ``_constants`` rebuilds it."""
+    from transboat_gym.dynamics import kernels
+
+    current = Current(velocity_mps=(0.1, -0.05), shear_per_s=[[0.01, 0.02], [0.03, 0.04]])
+    for att, cur in ((None, None), (AttitudeParams(), current)):
+        hc = kernels.plant_constants(Hull(cog_height_m=0.1), att, cur)
+        flat = kernels.constants_array(hc)
+        assert flat.shape == (43,) and flat.dtype == np.float64
+        back = kernels._constants(flat)
+        assert type(back) is kernels.PlantConstants and back == hc
 
 
 def test_the_step_leaves_its_inputs_untouched(rng):

@@ -5,7 +5,10 @@ Both take rows (``q (..., 6)``), check them, and run the compiled kernels of :mo
 arranged to cost little: shapes, ``l`` and ``dt`` are checked up front, but the NaN/inf check
 of ``q`` and ``f`` is done on the output (a NaN or inf anywhere in them makes the new state
 non-finite), and only then are the inputs searched to name the argument. The errors, and the
-order in which several would be reported, are those of the plain checks.
+order in which several would be reported, are those of the plain checks. One boat given as
+float64 arrays, ``l`` and ``dt`` as floats and the parameters of the previous one-boat call
+(the common case: a controller's model, a test) is checked by a few comparisons and stepped in
+~1 us, 0.6 us of it the compiled call (``benchmarks/bench_dynamics.py``).
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import numpy as np
 from .._validate import as_float_array, check_dt, check_finite, check_last_axis
 from .params import PAPER_PARAMS, TransBoatParams
 
-__all__ = ["step", "step_plant"]
+__all__ = ["load_kernels", "step", "step_plant"]
 
 _Q_LAYOUT = "[x, y, psi, u, v, r] in [m, m, rad, m/s, m/s, rad/s]"
 _F_LAYOUT = "[f1, f2, f3, f4] thruster forces in N"
@@ -30,10 +33,17 @@ _EXTRAS = (
 _ZERO = {3: np.zeros((1, 3)), 2: np.zeros((1, 2))}
 
 _kernels: Any = None
+_F64 = np.dtype(np.float64)
+_NDARRAY, _INF, _empty = np.ndarray, math.inf, np.empty  # module constants: fewer lookups
+#: What the last one-boat :func:`step` with shared parameters took from them, so that the next
+#: with the same object skips every lookup:
+#: ``[params, coef (6, K), L0, l_min_m, l_max_m, kernels.paper_step_single_into]``.
+_ONE_BOAT: list[Any] = [None, None, 0.0, 0.0, 0.0, None]
 
 
-def _k() -> Any:
-    """:mod:`.kernels`, imported on first use (numba's import alone takes ~0.3 s)."""
+def load_kernels() -> Any:
+    """The compiled kernels, :mod:`.kernels`, imported on first use (numba's import alone takes
+    ~0.3 s, so :mod:`transboat_gym.dynamics` does not import it); the module afterwards."""
     global _kernels
     if _kernels is None:
         from . import kernels
@@ -66,8 +76,7 @@ def _plain(arr: np.ndarray) -> np.ndarray:
     Numba compiles a new specialisation (seconds) for each array layout and read-only flag it
     meets; the kernels never write their inputs.
     """
-    flags = arr.flags
-    if flags.c_contiguous and flags.writeable and flags.aligned:
+    if arr.flags.carray:  # C-contiguous, aligned and writeable
         return arr
     return np.array(arr, order="C")
 
@@ -95,7 +104,7 @@ def _lanes(l: np.ndarray | float, batch: tuple[int, ...], n: int) -> np.ndarray:
 
 def _coef(params: TransBoatParams, batch: tuple[int, ...], n: int) -> tuple[np.ndarray, float]:
     """The kernels' ``(coef (n | 1, 6, K), L0)`` for a batch of shape ``batch``."""
-    coef, L0, pb = _k()._cached(params)
+    coef, L0, pb = load_kernels().cached_coefficients(params)
     if pb != batch and coef.shape[0] != 1:
         six_k = coef.shape[1:]
         coef = np.broadcast_to(coef.reshape(*pb, *six_k), (*batch, *six_k)).reshape(n, *six_k)
@@ -152,13 +161,34 @@ def step(q: Any, f: Any, l: Any, dt: float, params: TransBoatParams = PAPER_PARA
         ValueError: naming the argument, for a wrong shape, a NaN/inf entry, ``l`` out of range
             or a non-positive ``dt``.
     """
+    one = _ONE_BOAT
+    if (  # the one-boat fast path: exactly what the checks below let through to the same call
+        params is one[0]
+        and type(q) is _NDARRAY
+        and type(f) is _NDARRAY
+        and type(l) is float
+        and type(dt) is float
+        and one[3] <= l <= one[4]
+        and 0.0 < dt < _INF
+        and q.shape == (6,)
+        and f.shape == (4,)
+        and q.dtype is _F64
+        and f.dtype is _F64
+        and q.flags.carray  # C-contiguous, aligned and writeable: what _plain passes through
+        and f.flags.carray
+    ):
+        out = _empty(6)
+        if one[5](q, f, l, dt, one[1], one[2], out):
+            _check_finite_inputs(q, f)  # NaN or inf somewhere (or a harmless overflow)
+        return out
     q, f, l, dt = _prepare(q, f, l, dt, params)
     lshape = np.shape(l)
-    coef, L0, pshape = _k()._cached(params)
+    coef, L0, pshape = load_kernels().cached_coefficients(params)
     if q.ndim == 1 and f.ndim == 1 and not lshape and not pshape:
-        out = _kernels.paper_step_single(_plain(q), _plain(f), float(l), dt, coef[0], L0)
-        if not math.isfinite(out.dot(out)):  # NaN or inf somewhere (or a harmless overflow)
-            _check_finite_inputs(q, f)
+        out, kernel = np.empty(6), _kernels.paper_step_single_into
+        if kernel(_plain(q), _plain(f), float(l), dt, coef[0], L0, out):
+            _check_finite_inputs(q, f)  # NaN or inf somewhere (or a harmless overflow)
+        _ONE_BOAT[:] = (params, coef[0], L0, params.l_min_m, params.l_max_m, kernel)
         return out
     shapes = {"q": q.shape[:-1], "f": f.shape[:-1], "l": lshape, "params": pshape}
     batch = _batch_shape(*shapes.values())
@@ -204,7 +234,7 @@ def step_plant(
     if tau_ext is None and current is None and quad_drag is None:
         return step(q, f, l, dt, params)
     q, f, l, dt = _prepare(q, f, l, dt, params)
-    pshape = _k()._cached(params)[2]
+    pshape = load_kernels().cached_coefficients(params)[2]
     shapes = {"q": q.shape[:-1], "f": f.shape[:-1], "l": np.shape(l), "params": pshape}
     if _batch_shape(*shapes.values()) is None:
         _broadcast_error(shapes, q, f)
@@ -236,6 +266,6 @@ def step_plant(
         _rows(extra[name], batch, n) if name in extra else _ZERO[size] for name, size, _ in _EXTRAS
     ]
     q2, f2, l2 = _rows(q, batch, n), _rows(f, batch, n), _lanes(l, batch, n)
-    if _k().plant_step_aos(q2, f2, l2, dt, coef, L0, *ext, out.reshape(n, 6)):
+    if load_kernels().plant_step_aos(q2, f2, l2, dt, coef, L0, *ext, out.reshape(n, 6)):
         _check_finite_inputs(q, f)
     return out
