@@ -8,7 +8,7 @@
    transient) and over the whole run, the largest error after the transient, and the control
    effort ``int f^T f dt`` [N^2 s] of the applied thruster forces, with the wall time of the run.
    Printed beside the paper's qualitative findings; nothing is tuned to match them.
-   The MAE, max error and effort are ``transboat_gym.benchmark.metrics``' definitions, the
+   The MAE, max error and effort are ``transboat_bench.metrics``' definitions, the
    ones ``transboat-bench`` reports.
 3. Diagnostics (``--variants``): the same runs with two settings that are not the paper's, to
    explain the numbers: the PID with Table III read literally (``table_reading="parallel"``) and
@@ -31,7 +31,7 @@ import numpy as np
 import transboat_gym  # noqa: F401 - registers the ids
 from baselines import NMPC, PID
 from baselines.nmpc import Weights
-from transboat_gym.benchmark.metrics import control_effort, tracking_errors
+from transboat_bench.metrics import control_effort, tracking_errors
 
 ID = "TransBoat/Tracking-v0"
 TRAJECTORIES = ("circle", "square", "hourglass")

@@ -99,7 +99,7 @@ def env_share(algo: str, steps: int, n_envs: int, env_over: dict | None = None) 
 def closed_loop_mae(env, policy, seed: int, steps: int = 1000) -> dict[str, float]:
     """MAE of the position error over t in [10 s, end] and the effort, with the benchmark's own
     metric functions (as ``bench_nmpc``, ``transboat-bench``)."""
-    from transboat_gym.benchmark.metrics import control_effort, tracking_errors
+    from transboat_bench.metrics import control_effort, tracking_errors
 
     dt = env.unwrapped.core.dt
     obs, _ = env.reset(seed=seed)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from transboat_gym.benchmark import cli, schema, store
+from transboat_bench import cli, schema, store
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = """
@@ -90,7 +90,7 @@ def test_resume_after_a_kill_gives_the_uninterrupted_summary(tmp_path):
     suite = tmp_path / "tiny.yaml"
     suite.write_text(TINY)
     killed, whole = tmp_path / "killed", tmp_path / "whole"
-    cmd = [sys.executable, "-m", "transboat_gym.benchmark", "--suite", str(suite), "--out",
+    cmd = [sys.executable, "-m", "transboat_bench", "--suite", str(suite), "--out",
            str(killed), "--workers", "1", "--quiet", "--no-plots"]  # fmt: skip
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from transboat_gym.benchmark import cli, fleet, schema, store, suites, summary
+from transboat_bench import cli, fleet, schema, store, suites, summary
 
 pytest.importorskip("pettingzoo")
 pytest.importorskip("scipy")

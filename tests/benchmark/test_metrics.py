@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from transboat_gym.benchmark import metrics
+from transboat_bench import metrics
 
 
 def test_tracking_errors_leave_out_the_first_ten_seconds():

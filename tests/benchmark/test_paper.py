@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from transboat_gym.benchmark import paper, suites
+from transboat_bench import paper, suites
 
 
 def stat(mean):

@@ -6,7 +6,7 @@ import copy
 
 import pytest
 
-from transboat_gym.benchmark import schema
+from transboat_bench import schema
 
 STAT = {"mean": 1.0, "iqm": 1.0, "ci95": [0.5, 1.5], "n": 3}
 GOOD = {

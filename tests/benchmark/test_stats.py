@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from transboat_gym.benchmark import stats
+from transboat_bench import stats
 
 
 @pytest.mark.parametrize("n", [4, 5, 7, 8, 20, 101])

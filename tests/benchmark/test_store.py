@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from transboat_gym.benchmark import store
+from transboat_bench import store
 
 
 def rec(i, suite="s", config="c"):

@@ -8,7 +8,7 @@ import types
 
 import pytest
 
-from transboat_gym.benchmark import registry, suites
+from transboat_bench import registry, suites
 
 
 def write(tmp_path, text, name="mine.yaml"):

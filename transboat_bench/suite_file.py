@@ -49,7 +49,7 @@ def _str_list(value: Any, where: str, key: str, allowed: Sequence[str] | None = 
 
 def _forms(value: Any, where: str) -> tuple[str, ...]:
     """Form names, or expansions in m (kept as their text, the rows' ``form``)."""
-    from ..envs.options import parse_form
+    from transboat_gym.envs.options import parse_form
 
     items = value if isinstance(value, list) else [value]
     items = [

@@ -7,7 +7,8 @@
 bootstrap intervals (:mod:`.stats`) into ``summary.json`` (:mod:`.summary`, contract in
 :mod:`.schema`) with the paper's numbers beside them (:mod:`.paper`), shown as tables and
 ``report.md`` (:mod:`.report`) and plots (:mod:`.plots`). Design: ``docs/design/benchmark.md``.
-Nothing here is imported by ``import transboat_gym``.
+A package above the core, the baselines and the agents: it imports them, none of them
+imports it.
 """
 
 from __future__ import annotations

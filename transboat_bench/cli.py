@@ -3,7 +3,7 @@
 Usage: ``transboat-bench [--suite paper|quick|fleet|FILE.yaml] [--policy NAME ...] [--workers K]
 [--engine process|ray [--address ADDR]] [--out DIR [--resume]] [--no-plots] [--quiet]``;
 ``transboat-bench --list`` names the suites and policies. Also ``python -m
-transboat_gym.benchmark``. Exit status: 0 on success, 1 when an episode raised, 2 on bad input
+transboat_bench``. Exit status: 0 on success, 1 when an episode raised, 2 on bad input
 (nothing written), 130 when interrupted; after 1 or 130 what finished is in
 ``DIR/episodes.jsonl``: rerun with ``--resume``.
 """

@@ -1,4 +1,4 @@
-"""``python -m transboat_gym.benchmark``: the ``transboat-bench`` CLI."""
+"""``python -m transboat_bench``: the ``transboat-bench`` CLI."""
 
 import sys
 
