@@ -19,7 +19,19 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from . import episode, plots, registry, report, runner, schema, store, suites, summary
+from . import (
+    episode,
+    plots,
+    registry,
+    report,
+    runner,
+    schema,
+    store,
+    suite_file,
+    suites,
+    summary,
+    tasks,
+)
 from . import fleet as fleet_mod
 
 __all__ = ["main"]
@@ -61,8 +73,8 @@ def _list() -> None:
         n = len(suites.expand(suites.resolve_agents(suite)))
         print(f"suite {name}: {suite.description} ({n} episodes)")
         for t in suite.tasks:
-            fleet = f" boats {list(t.boats)} layouts {list(t.layouts)}" if t.kind == "fleet" else ""
-            print(f"  {t.name}: {t.env_id} {dict(t.options)}{fleet} policies {list(t.policies)} "
+            own = "".join(f" {f} {list(getattr(t, f))}" for f in tasks.get(t.kind).suite_fields)
+            print(f"  {t.name}: {t.env_id} {dict(t.options)}{own} policies {list(t.policies)} "
                   f"forms {list(t.forms)} seas {list(t.seas)} seeds {len(t.seeds)}")  # fmt: skip
     print(f"built-in policies: {', '.join(registry.BUILTINS)}; also module:Class, agent.zip")
     print(f"fleet policies (env fleet): {', '.join(fleet_mod.POLICIES)}; also module:Class")
@@ -78,7 +90,7 @@ def _timing_by_task(records: list[dict[str, Any]]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
-    suite = suites.get_suite(args.suite)
+    suite = suite_file.get_suite(args.suite)
     if args.policy:
         suite = replace(
             suite, tasks=tuple(replace(t, policies=tuple(args.policy)) for t in suite.tasks)

@@ -20,11 +20,13 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
 
-from .registry import _class_of
+from .records import env_form, record, rounded, thin
+from .registry import class_of
 
 __all__ = [
     "LAYOUTS",
@@ -36,10 +38,14 @@ __all__ = [
     "check_policy",
     "check_task",
     "contact_onsets",
+    "describe",
+    "episodes",
     "make_env",
     "make_policy",
+    "parse_suite_fields",
     "run_fleet_episode",
     "scaling",
+    "step_cost",
 ]
 
 #: fleet policy name -> FleetPlanner's controller (``None``: a reference policy)
@@ -67,7 +73,7 @@ def check_policy(name: Any) -> None:
     if name in POLICIES:
         return
     if _is_class_ref(name):
-        _class_of(name)
+        class_of(name)
         return
     raise ValueError(
         f"unknown fleet policy {name!r}; valid ones are: {', '.join(POLICIES)} "
@@ -115,6 +121,51 @@ def _is_class_ref(name: str) -> bool:
     return bool(sep and mod and cls)
 
 
+# ---------------------------------------------------------------------- suites and episodes
+def parse_suite_fields(
+    raw: Mapping[str, Any], seas: tuple[str, ...], policies: tuple[str, ...], where: str
+) -> dict[str, Any]:
+    """A suite file task's ``boats`` (default ``[2]``) and ``layouts`` (default ``[bridge]``),
+    checked with its seas and policies; ``ValueError`` naming ``where``."""
+    boats = raw.get("boats", [2])
+    boats = [boats] if isinstance(boats, int) else boats
+    layouts = raw.get("layouts", ["bridge"])
+    layouts = [layouts] if isinstance(layouts, str) else layouts
+    check_task(boats, layouts, seas, where)
+    for policy in policies:
+        try:
+            check_policy(policy)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+    return {"boats": tuple(boats), "layouts": tuple(layouts)}
+
+
+def episodes(task: Any) -> Iterator[dict[str, Any]]:
+    """A fleet suite task's episodes as spec fields: policies x layouts x boats x forms x seas x
+    seeds (calm water), after checking its fleet sizes, layouts, seas and policies."""
+    check_task(list(task.boats), list(task.layouts), task.seas, f"task {task.name!r}")
+    for policy in task.policies:
+        check_policy(policy)
+    for policy in task.policies:
+        for layout in task.layouts:
+            for boats in task.boats:
+                for form in task.forms:
+                    for sea in task.seas:
+                        for seed in task.seeds:
+                            yield {"policy": policy, "form": form, "sea": sea, "seed": int(seed),
+                                   "boats": int(boats), "layout": layout}  # fmt: skip
+
+
+def describe(spec: Any) -> str:
+    """What a fleet episode's env is beyond its id, for error messages: ``, 2 boats, bridge``."""
+    return f", {spec.boats} boats, {spec.layout}"
+
+
+def step_cost(spec: Any) -> float:
+    """A fleet step's relative cost: more with more boats (larger fleets may not finish)."""
+    return 0.5 + 0.5 * (spec.boats or 1)
+
+
 # ---------------------------------------------------------------------- env and policies
 def make_env(spec: Any) -> Any:
     """The spec's ``construction_v0.parallel_env`` (``ValueError`` if pettingzoo is missing)."""
@@ -124,8 +175,6 @@ def make_env(spec: Any) -> Any:
         raise ValueError(
             f'the fleet task needs the multi-agent extra: pip install "transboat-gym[marl]" ({exc})'
         ) from None
-    from .episode import env_form
-
     kwargs: dict[str, Any] = dict(spec.options)
     kwargs["form"] = env_form(spec.form)
     if spec.max_episode_steps is not None:
@@ -168,7 +217,7 @@ def make_policy(name: str, env: Any, seed: int) -> Any:
         from baselines import FleetPlanner
 
         return FleetPlanner(env, controller=POLICIES[name])
-    policy = _class_of(name)(env)
+    policy = class_of(name)(env)
     if not callable(getattr(policy, "act", None)):
         raise ValueError(f"fleet policy {name!r} has no act(observations) -> actions method")
     return policy
@@ -191,8 +240,6 @@ def contact_onsets(contact: Any) -> int:
 
 def run_fleet_episode(spec: Any) -> dict[str, Any]:
     """The record of fleet episode ``spec`` (as :func:`.episode.run_episode`'s)."""
-    from .episode import _round, _thin, record
-
     t_wall = time.perf_counter()
     env = make_env(spec)
     core = env.core
@@ -223,11 +270,11 @@ def run_fleet_episode(spec: Any) -> dict[str, Any]:
         "energy_j": float(core.energy.sum()),
     }
     t_a = np.asarray(t)
-    keep = _thin(len(t_a))
+    keep = thin(len(t_a))
     trace = {
-        "t": _round(t_a[keep], 3),
+        "t": rounded(t_a[keep], 3),
         "blocks_placed": np.asarray(blocks, dtype=int)[keep].tolist(),
-        "energy_j": _round(np.asarray(energy)[keep], 3),
+        "energy_j": rounded(np.asarray(energy)[keep], 3),
         "boats_in_contact": contact_a.sum(axis=1)[keep].astype(int).tolist(),
     }
     return record(spec, len(t_a), ok, rec, t_wall, trace, boats=spec.boats, layout=spec.layout)

@@ -1,18 +1,19 @@
-"""Policies by name: what a suite's ``policies`` entry means, and how it is built for an env.
+"""Policies by name: what a single-boat task's ``policies`` entry means, and how it is built.
 
 Resolution order for a name:
 
-1. the built-ins :data:`BUILTINS`: ``nmpc`` and ``pid`` map to the task's controller
-   (tracking: ``baselines.NMPC`` / ``baselines.PID``; docking: ``baselines.DockingPlanner``;
-   bridge: ``baselines.BridgePlanner``, NMPC or ``controller="pid"``); ``zero`` (no thrust,
-   magnet off) and ``random`` (uniform actions, seeded from the episode's seed);
+1. the built-ins :data:`BUILTINS`: ``nmpc`` and ``pid`` map to the task's controllers (passed in
+   by the task, :data:`.tasks.TASKS`: tracking ``baselines.NMPC`` / ``baselines.PID``; docking
+   ``baselines.DockingPlanner``; bridge ``baselines.BridgePlanner``, NMPC or
+   ``controller="pid"``); ``zero`` (no thrust, magnet off) and ``random`` (uniform actions,
+   seeded from the episode's seed);
 2. ``module:Class``: imported and built as ``Class(env)``;
 3. a path to a saved agent (``.zip``, or any existing file or directory): ``agents.load(path)``;
 4. any other name: a shipped agent, ``agents.load(name)`` (imported only then), if
    ``agents.available()`` lists it.
 
-The ``fleet`` task has its own names (:data:`.fleet.POLICIES`: ``fleet-pid``, ``fleet-nmpc``,
-``zero``, ``random``, or ``module:Class`` with ``act``), checked by :func:`.fleet.check_policy`.
+The ``fleet`` task has its own names (:data:`.fleet.POLICIES`), checked by
+:func:`.fleet.check_policy`; each task's check is :attr:`.tasks.Task.check_policy`.
 
 Anything else is a ``ValueError`` that lists the valid names. Every policy has SB3's
 ``predict(obs, state, episode_start, deterministic)``.
@@ -23,13 +24,30 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import os
+from collections.abc import Callable, Mapping
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
-__all__ = ["BUILTINS", "check_name", "make_policy", "shipped_agents"]
+__all__ = [
+    "BUILTINS",
+    "NO_CONTROLLERS",
+    "RandomPolicy",
+    "ZeroPolicy",
+    "agent_form",
+    "available_agents",
+    "check_name",
+    "class_of",
+    "is_class_ref",
+    "make_policy",
+    "shipped_agents",
+    "valid_names",
+]
 
 BUILTINS = ("nmpc", "pid", "zero", "random")
+#: a task without controllers (``nmpc`` and ``pid`` then fail)
+NO_CONTROLLERS: Mapping[str, Callable[[Any], Any]] = MappingProxyType({})
 
 
 class ZeroPolicy:
@@ -92,7 +110,8 @@ def agent_form(name: str) -> str | None:
     return str(form)
 
 
-def _is_class_ref(name: str) -> bool:
+def is_class_ref(name: str) -> bool:
+    """Whether ``name`` reads ``module:Class`` (and is not an existing path)."""
     mod, sep, cls = name.partition(":")
     return bool(sep and mod and cls) and not os.path.exists(name)
 
@@ -101,7 +120,8 @@ def _is_path(name: str) -> bool:
     return name.endswith(".zip") or os.path.exists(name)
 
 
-def _valid_names(kind: str) -> str:
+def valid_names(kind: str) -> str:
+    """The valid policy names for a single-boat task ``kind``, for error messages."""
     agents = available_agents()
     shipped = f"; shipped agents: {', '.join(agents)}" if agents else "; no shipped agents yet"
     return (
@@ -111,23 +131,14 @@ def _valid_names(kind: str) -> str:
 
 
 def check_name(name: str, kind: str) -> None:
-    """Raise ``ValueError`` (listing the valid names) unless ``name`` can be resolved."""
-    if kind == "fleet":
-        from .fleet import check_policy
-
-        check_policy(name)
-        return
+    """Raise ``ValueError`` (listing the valid names) unless ``name`` can be resolved for the
+    single-boat task ``kind``."""
     if not isinstance(name, str) or not name:
         raise ValueError(f"a policy must be a non-empty name, got {name!r}")
     if name in BUILTINS:
         return
-    if name in ("fleet-pid", "fleet-nmpc"):
-        raise ValueError(
-            f"policy {name!r} drives a fleet (env: fleet) only; valid ones for the {kind} task "
-            f"are: {_valid_names(kind)}"
-        )
-    if _is_class_ref(name):
-        _class_of(name)
+    if is_class_ref(name):
+        class_of(name)
         return
     if _is_path(name):
         if not os.path.exists(name):
@@ -135,24 +146,25 @@ def check_name(name: str, kind: str) -> None:
         return
     if name in available_agents():
         return
-    raise ValueError(f"unknown policy {name!r}; valid ones are: {_valid_names(kind)}")
+    raise ValueError(f"unknown policy {name!r}; valid ones are: {valid_names(kind)}")
 
 
-def _builtin(name: str, kind: str, env: Any, seed: int) -> Any:
-    import baselines
-
+def _builtin(
+    name: str, kind: str, env: Any, seed: int, controllers: Mapping[str, Callable[[Any], Any]]
+) -> Any:
     if name == "zero":
         return ZeroPolicy(env)
     if name == "random":
         return RandomPolicy(env, seed)
-    if kind == "tracking":
-        # as benchmarks/bench_nmpc.py: a failed solve applies its best iterate
-        return baselines.NMPC(env, on_failure="apply") if name == "nmpc" else baselines.PID(env)
-    planner = baselines.DockingPlanner if kind == "docking" else baselines.BridgePlanner
-    return planner(env) if name == "nmpc" else planner(env, controller="pid")
+    if name not in controllers:
+        raise ValueError(
+            f"the {kind} task has no {name!r} controller; it has: {', '.join(controllers)}"
+        )
+    return controllers[name](env)
 
 
-def _class_of(name: str) -> Any:
+def class_of(name: str) -> Any:
+    """The class ``module:Class`` names; ``ValueError`` if it cannot be imported."""
     mod_name, _, cls_name = name.partition(":")
     try:
         mod = importlib.import_module(mod_name)
@@ -165,7 +177,7 @@ def _class_of(name: str) -> Any:
 
 
 def _from_class(name: str, env: Any) -> Any:
-    return _class_of(name)(env)
+    return class_of(name)(env)
 
 
 def _from_agents(name: str, env_id: str) -> Any:
@@ -180,12 +192,20 @@ def _from_agents(name: str, env_id: str) -> Any:
     return agent
 
 
-def make_policy(name: str, kind: str, env_id: str, env: Any, seed: int) -> Any:
-    """Build policy ``name`` for ``env`` (an env of task ``kind``, id ``env_id``)."""
+def make_policy(
+    name: str,
+    kind: str,
+    env_id: str,
+    env: Any,
+    seed: int,
+    controllers: Mapping[str, Callable[[Any], Any]] = NO_CONTROLLERS,
+) -> Any:
+    """Build policy ``name`` for ``env`` (an env of task ``kind``, id ``env_id``); the built-ins
+    ``nmpc`` and ``pid`` are ``controllers[name](env)``."""
     check_name(name, kind)
     if name in BUILTINS:
-        policy = _builtin(name, kind, env, seed)
-    elif _is_class_ref(name):
+        policy = _builtin(name, kind, env, seed, controllers)
+    elif is_class_ref(name):
         policy = _from_class(name, env)
     else:
         policy = _from_agents(name, env_id)

@@ -14,6 +14,7 @@ import os
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from . import tasks
 from .episode import run_episode
 from .suites import EpisodeSpec
 
@@ -44,10 +45,9 @@ def _one_thread() -> None:
 
 def _cost(spec: EpisodeSpec) -> float:
     """A rough relative cost, to start the long episodes first (better load balance)."""
-    default = {"tracking": 1000, "docking": 400, "bridge": 3000, "fleet": 3000}[spec.kind]
-    steps = spec.max_episode_steps or default
-    if spec.kind == "fleet":  # a step costs more with more boats; larger fleets may not finish
-        steps *= 0.5 + 0.5 * (spec.boats or 1)
+    task = tasks.get(spec.kind)
+    # a fleet's step costs more with more boats (and larger fleets may not finish)
+    steps = (spec.max_episode_steps or task.default_steps) * task.step_cost(spec)
     return steps * (3.0 if spec.policy in ("nmpc", "fleet-nmpc") else 1.0)
 
 

@@ -6,7 +6,7 @@ each task a mapping with ``name``, ``env``, ``options``, ``policies``, ``forms``
 sizes, default ``[2]``) and ``layouts`` (``bridge | platform``, default ``[bridge]``). Unknown
 keys and bad values are ``ValueError``s listing what is allowed; policies are checked when the
 suite is expanded (:func:`.suites.expand`; a fleet task's here too), env options when its envs
-are first built.
+are first built. :func:`get_suite` resolves ``--suite``: a built-in suite's name or a file.
 """
 
 from __future__ import annotations
@@ -15,19 +15,22 @@ import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from . import fleet
-from .suites import ENV_IDS, SEAS, Suite, SuiteTask
+from transboat_gym.envs.options import parse_form
 
-__all__ = ["load"]
+from . import tasks
+from .suites import BUILTIN_SUITES, ENV_IDS, SEAS, Suite, SuiteTask, resolve_agents
 
-_TASK_KEYS = (
+__all__ = ["get_suite", "load"]
+
+_COMMON_KEYS = (
     "name", "env", "options", "policies", "forms", "seas", "seeds", "episodes",
-    "max_episode_steps", "boats", "layouts",
+    "max_episode_steps",
 )  # fmt: skip
-_FLEET_KEYS = ("boats", "layouts")
+# then each kind's own keys (a fleet's boats and layouts)
+_TASK_KEYS = tuple(
+    dict.fromkeys([*_COMMON_KEYS, *(k for t in tasks.TASKS.values() for k in t.suite_fields)])
+)
 _SUITE_KEYS = ("name", "description", "tasks")
-# options set by the suite task's own fields, never through ``options``
-_RESERVED_OPTIONS = ("form", "sea_state", "max_episode_steps", "render_mode")
 
 
 def _fail(where: str, msg: str) -> ValueError:
@@ -49,8 +52,6 @@ def _str_list(value: Any, where: str, key: str, allowed: Sequence[str] | None = 
 
 def _forms(value: Any, where: str) -> tuple[str, ...]:
     """Form names, or expansions in m (kept as their text, the rows' ``form``)."""
-    from transboat_gym.envs.options import parse_form
-
     items = value if isinstance(value, list) else [value]
     items = [
         str(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v for v in items
@@ -85,17 +86,17 @@ def _task_from_dict(raw: Any, where: str) -> SuiteTask:
     options = raw.get("options", {}) or {}
     if not isinstance(options, Mapping) or not all(isinstance(k, str) for k in options):
         raise _fail(where, f"options must be a mapping of option names, got {options!r}")
-    fleet_task = kind == "fleet"
-    if not fleet_task:
-        stray = [k for k in _FLEET_KEYS if k in raw]
+    task = tasks.get(kind)
+    for other in tasks.TASKS.values():
+        stray = [k for k in other.suite_fields if k in raw and k not in task.suite_fields]
         if stray:
-            raise _fail(where, f"{stray} only apply to env fleet (a fleet of boats)")
-    not_options = fleet.RESERVED_OPTIONS if fleet_task else _RESERVED_OPTIONS
-    reserved = sorted(set(options) & set(not_options))
+            raise _fail(where, f"{stray} only apply to env {other.kind} ({other.description})")
+    reserved = sorted(set(options) & set(task.reserved_options))
     if reserved:
-        fields = "boats/layouts/forms" if fleet_task else "forms/seas"
         raise _fail(
-            where, f"set {reserved} through the task's {fields}/max_episode_steps, not options"
+            where,
+            f"set {reserved} through the task's {task.reserved_fields}/max_episode_steps, "
+            "not options",
         )
     if "policies" not in raw:
         raise _fail(where, "policies is required (e.g. [nmpc, pid])")
@@ -118,20 +119,7 @@ def _task_from_dict(raw: Any, where: str) -> SuiteTask:
         if not isinstance(n, int) or isinstance(n, bool) or n < 1:
             raise _fail(where, f"episodes must be a positive integer, got {n!r}")
         seeds = list(range(n))
-    boats: tuple[int, ...] = ()
-    layouts: tuple[str, ...] = ()
-    if fleet_task:
-        boats_raw = raw.get("boats", [2])
-        boats_raw = [boats_raw] if isinstance(boats_raw, int) else boats_raw
-        layouts_raw = raw.get("layouts", ["bridge"])
-        layouts_raw = [layouts_raw] if isinstance(layouts_raw, str) else layouts_raw
-        fleet.check_task(boats_raw, layouts_raw, seas, where)
-        for policy in policies:
-            try:
-                fleet.check_policy(policy)
-            except ValueError as exc:
-                raise _fail(where, str(exc)) from None
-        boats, layouts = tuple(boats_raw), tuple(layouts_raw)
+    own = task.parse_suite_fields(raw, seas, policies, where)
     steps = raw.get("max_episode_steps")
     if steps is not None and (not isinstance(steps, int) or isinstance(steps, bool) or steps < 1):
         raise _fail(where, f"max_episode_steps must be a positive integer, got {steps!r}")
@@ -144,8 +132,7 @@ def _task_from_dict(raw: Any, where: str) -> SuiteTask:
         seeds=tuple(seeds),
         options=tuple(sorted(options.items())),
         max_episode_steps=steps,
-        boats=boats,
-        layouts=layouts,
+        **own,
     )
 
 
@@ -180,3 +167,17 @@ def load(path: str) -> Suite:
     if not isinstance(name, str) or not name:
         raise _fail(where, f"name must be a non-empty string, got {name!r}")
     return Suite(name, parsed, str(raw.get("description", "")))
+
+
+def get_suite(name_or_path: str) -> Suite:
+    """A built-in suite by name, or a user suite from a YAML file; agents resolved."""
+    if name_or_path in BUILTIN_SUITES:
+        suite = BUILTIN_SUITES[name_or_path]()
+    elif name_or_path.endswith((".yaml", ".yml")) or os.path.isfile(name_or_path):
+        suite = load(name_or_path)
+    else:
+        raise ValueError(
+            f"unknown suite {name_or_path!r}; valid ones are: {', '.join(BUILTIN_SUITES)}, "
+            "or the path of a YAML suite file"
+        )
+    return resolve_agents(suite)

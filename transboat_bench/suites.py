@@ -3,12 +3,15 @@
 A :class:`Suite` is a name and a tuple of :class:`SuiteTask`; a task is one env with fixed options
 crossed with policies x forms x sea states x seeds. :func:`expand` turns a suite into its
 :class:`EpisodeSpec` list, each episode keyed by a stable id (suite, task, policy, form, sea,
-seed), and :func:`config_hash` fingerprints everything that changes the results, so a resumed run
-can tell that its ``episodes.jsonl`` came from the same configuration.
+seed; a fleet's also its size and layout), and :func:`config_hash` fingerprints everything that
+changes the results, so a resumed run can tell that its ``episodes.jsonl`` came from the same
+configuration. What depends on a task's kind (its env, its axes, its episodes) is its record in
+:mod:`.tasks`.
 
 Built in: ``paper`` (the paper's experiments, the default), ``quick`` (a smoke version) and
 ``fleet`` (1, 2 and 4 boats building the 6-block bridge and platform, :mod:`.fleet`); any other
-suite comes from a YAML file (:func:`load_yaml`, format in ``docs/design/benchmark.md``).
+suite comes from a YAML file (:mod:`.suite_file`, which also resolves a ``--suite`` name:
+:func:`.suite_file.get_suite`; format in ``docs/design/benchmark.md``).
 The policy token :data:`SHIPPED_AGENT` stands for "the shipped agent for this task, if one is
 shipped": it expands to the names :func:`agents.available` lists for the task, or to nothing
 with a note.
@@ -18,11 +21,10 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from . import registry
+from . import registry, tasks
 
 __all__ = [
     "BUILTIN_SUITES",
@@ -34,18 +36,11 @@ __all__ = [
     "SuiteTask",
     "config_hash",
     "expand",
-    "get_suite",
-    "load_yaml",
     "resolve_agents",
 ]
 
-#: task kind -> env id
-ENV_IDS: dict[str, str] = {
-    "tracking": "TransBoat/Tracking-v0",
-    "docking": "TransBoat/Docking-v0",
-    "bridge": "TransBoat/Bridge-v0",
-    "fleet": "construction_v0",  # the PettingZoo env transboat_gym.multiagent.construction_v0
-}
+#: task kind -> env id (from :data:`.tasks.TASKS`)
+ENV_IDS: dict[str, str] = {kind: task.env_id for kind, task in tasks.TASKS.items()}
 SEAS = ("calm", "turbulent")
 SHIPPED_AGENT = "shipped-agent"
 #: bumped whenever a change to the benchmark changes what an episode record means
@@ -57,8 +52,9 @@ class SuiteTask:
     """One env crossed with policies x forms x seas x seeds.
 
     ``name`` is the row's ``task`` in ``summary.json`` (e.g. ``tracking-square``); ``kind`` is
-    ``tracking | docking | bridge``; ``options`` are the env's other options (``trajectory``,
-    ``fidelity``, ``n_blocks``...); ``max_episode_steps`` ``None`` keeps the env's default.
+    ``tracking | docking | bridge | fleet`` (:data:`.tasks.TASKS`); ``options`` are the env's
+    other options (``trajectory``, ``fidelity``, ``n_blocks``...); ``max_episode_steps``
+    ``None`` keeps the env's default.
     A ``fleet`` task also crosses ``boats`` (fleet sizes) x ``layouts`` (``bridge | platform``);
     the other kinds leave both empty.
     """
@@ -76,7 +72,7 @@ class SuiteTask:
 
     @property
     def env_id(self) -> str:
-        return ENV_IDS[self.kind]
+        return tasks.get(self.kind).env_id
 
     def as_dict(self) -> dict[str, Any]:
         d = {
@@ -89,8 +85,9 @@ class SuiteTask:
             "seeds": list(self.seeds),
             "max_episode_steps": self.max_episode_steps,
         }
-        if self.kind == "fleet":  # only there: the other suites keep their config hashes
-            d["boats"], d["layouts"] = list(self.boats), list(self.layouts)
+        # only a kind's own fields (a fleet's boats, layouts): the others keep their hashes
+        for name in tasks.get(self.kind).suite_fields:
+            d[name] = list(getattr(self, name))
         return d
 
 
@@ -124,23 +121,23 @@ class EpisodeSpec:
     boats: int | None = None
     layout: str | None = None
 
+    def _own_fields(self) -> list[Any]:
+        return [getattr(self, name) for name in tasks.get(self.kind).spec_fields]
+
     @property
     def id(self) -> str:
         fields = [self.suite, self.task, self.policy, self.form, self.sea, self.seed]
-        if self.kind == "fleet":
-            fields += [self.boats, self.layout]
-        return json.dumps(fields)
+        return json.dumps(fields + self._own_fields())
 
     @property
     def row_key(self) -> tuple:
-        """``(task, policy, form, sea)``, and ``(boats, layout)`` after them for a fleet."""
-        if self.kind == "fleet":
-            return self.task, self.policy, self.form, self.sea, self.boats, self.layout
-        return self.task, self.policy, self.form, self.sea
+        """``(task, policy, form, sea)``, and the kind's own fields after them (a fleet's
+        ``(boats, layout)``)."""
+        return (self.task, self.policy, self.form, self.sea, *self._own_fields())
 
     @property
     def env_id(self) -> str:
-        return ENV_IDS[self.kind]
+        return tasks.get(self.kind).env_id
 
 
 # ---------------------------------------------------------------------- built-in suites
@@ -241,27 +238,6 @@ def _fleet() -> Suite:
 BUILTIN_SUITES = {"paper": _paper, "quick": _quick, "fleet": _fleet}
 
 
-def get_suite(name_or_path: str) -> Suite:
-    """A built-in suite by name, or a user suite from a YAML file; agents resolved."""
-    if name_or_path in BUILTIN_SUITES:
-        suite = BUILTIN_SUITES[name_or_path]()
-    elif name_or_path.endswith((".yaml", ".yml")) or os.path.isfile(name_or_path):
-        suite = load_yaml(name_or_path)
-    else:
-        raise ValueError(
-            f"unknown suite {name_or_path!r}; valid ones are: {', '.join(BUILTIN_SUITES)}, "
-            "or the path of a YAML suite file"
-        )
-    return resolve_agents(suite)
-
-
-def load_yaml(path: str) -> Suite:
-    """A user suite from a YAML file (:mod:`.suite_file`; format: ``docs/design/benchmark.md``)."""
-    from .suite_file import load
-
-    return load(path)
-
-
 # ---------------------------------------------------------------------- agents, expansion
 def resolve_agents(suite: Suite) -> Suite:
     """Replace :data:`SHIPPED_AGENT` by the shipped agents for each task (or drop it, noted)."""
@@ -303,63 +279,19 @@ def expand(suite: Suite) -> list[EpisodeSpec]:
     cfg = config_hash(suite)
     specs: list[EpisodeSpec] = []
     for task in suite.tasks:
-        if task.kind == "fleet":
-            specs.extend(_expand_fleet(suite.name, task, cfg))
-            continue
-        for policy in task.policies:
-            registry.check_name(policy, task.kind)
-            trained_form = registry.agent_form(policy)
-            for form in task.forms:
-                if trained_form is not None and form != trained_form:
-                    continue  # a shipped agent runs on the form it was trained for
-                for sea in task.seas:
-                    for seed in task.seeds:
-                        specs.append(
-                            EpisodeSpec(
-                                suite.name,
-                                task.name,
-                                task.kind,
-                                policy,
-                                form,
-                                sea,
-                                int(seed),
-                                task.options,
-                                task.max_episode_steps,
-                                cfg,
-                            )
-                        )
+        for fields in tasks.get(task.kind).episodes(task):
+            specs.append(
+                EpisodeSpec(
+                    suite=suite.name,
+                    task=task.name,
+                    kind=task.kind,
+                    options=task.options,
+                    max_episode_steps=task.max_episode_steps,
+                    config=cfg,
+                    **fields,
+                )
+            )
     ids = [s.id for s in specs]
     if len(set(ids)) != len(ids):
         raise ValueError(f"suite {suite.name!r} lists an episode twice")
     return specs
-
-
-def _expand_fleet(suite: str, task: SuiteTask, cfg: str) -> list[EpisodeSpec]:
-    """A fleet task's episodes: policies x layouts x boats x forms x seeds (calm water)."""
-    from . import fleet
-
-    fleet.check_task(list(task.boats), list(task.layouts), task.seas, f"task {task.name!r}")
-    for policy in task.policies:
-        fleet.check_policy(policy)
-    return [
-        EpisodeSpec(
-            suite,
-            task.name,
-            task.kind,
-            policy,
-            form,
-            sea,
-            int(seed),
-            task.options,
-            task.max_episode_steps,
-            cfg,
-            int(boats),
-            layout,
-        )
-        for policy in task.policies
-        for layout in task.layouts
-        for boats in task.boats
-        for form in task.forms
-        for sea in task.seas
-        for seed in task.seeds
-    ]

@@ -3,9 +3,9 @@
 One row per (suite task, policy, form, sea state), and for a fleet task also per fleet size and
 layout (the row's optional ``boats`` and ``layout``), in the suite's order, with every metric
 its episodes report aggregated by :func:`.stats.aggregate`. A suite with fleet tasks also gets
-the ``fleet`` object (:func:`.fleet.scaling`: build time against one boat, the issue's
-target). Rows depend on the records only, not on the order they finished in, so the summary is
-the same for any number of workers.
+the ``fleet`` object (its task's :attr:`.tasks.Task.summarize`, :func:`.fleet.scaling`: build
+time against one boat, the issue's target). Rows depend on the records only, not on the order
+they finished in, so the summary is the same for any number of workers.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-from . import fleet, paper, stats
+from . import paper, stats, tasks
 from .metrics import METRICS
 from .suites import Suite, config_hash, expand
 
@@ -25,9 +25,11 @@ FORMAT = "transboat-bench/summary/1"
 def build_rows(suite: Suite, records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     by_id = {r["id"]: r for r in records}
     groups: dict[tuple, list[dict[str, Any]]] = {}
+    own_fields: dict[tuple, tuple[str, ...]] = {}
     for spec in expand(suite):
         if spec.id in by_id:
             groups.setdefault(spec.row_key, []).append(by_id[spec.id])
+            own_fields[spec.row_key] = tasks.get(spec.kind).spec_fields
     rows = []
     for key, recs in groups.items():
         task, policy, form, sea = key[:4]
@@ -41,8 +43,7 @@ def build_rows(suite: Suite, records: Iterable[dict[str, Any]]) -> list[dict[str
             for k in names
         }
         row: dict[str, Any] = {"task": task, "policy": policy, "form": form, "sea": sea}
-        if len(key) == 6:
-            row["boats"], row["layout"] = key[4], key[5]
+        row.update(zip(own_fields[key], key[4:], strict=True))  # a fleet's boats, layout
         row["episodes"] = len(recs)
         row["metrics"] = row_metrics
         rows.append(row)
@@ -59,7 +60,11 @@ def build_summary(suite: Suite, records: Iterable[dict[str, Any]]) -> dict[str, 
         "rows": rows,
         "paper": paper.compare(suite, rows),
     }
-    scaled = fleet.scaling(suite, rows)
-    if scaled is not None:  # only a suite with fleet rows: the others' summaries are unchanged
-        out["fleet"] = scaled
+    # only a suite with such rows (fleet rows): the others' summaries are unchanged
+    for task in tasks.TASKS.values():
+        if task.summarize is None or task.summary_key is None:
+            continue
+        extra = task.summarize(suite, rows)
+        if extra is not None:
+            out[task.summary_key] = extra
     return out

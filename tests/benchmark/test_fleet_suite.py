@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from transboat_bench import cli, fleet, schema, store, suites, summary
+from transboat_bench import cli, fleet, schema, store, suite_file, suites, summary
 
 pytest.importorskip("pettingzoo")
 pytest.importorskip("scipy")
@@ -129,7 +129,7 @@ def test_contact_onsets_count_each_boat_going_into_contact():
 
 
 def test_the_builtin_fleet_suite_and_its_row_keys():
-    suite = suites.get_suite("fleet")
+    suite = suite_file.get_suite("fleet")
     specs = suites.expand(suite)
     assert len(specs) == 3 * 2 * 20
     assert {(s.boats, s.layout) for s in specs} == {
@@ -142,13 +142,13 @@ def test_the_builtin_fleet_suite_and_its_row_keys():
     assert json.loads(spec.id)[-2:] == [spec.boats, spec.layout]
     assert spec.row_key[-2:] == (spec.boats, spec.layout)
     # the other kinds keep their ids, row keys and configuration hashes
-    other = suites.expand(suites.get_suite("quick"))[0]
+    other = suites.expand(suite_file.get_suite("quick"))[0]
     assert len(json.loads(other.id)) == 6 and len(other.row_key) == 4
-    assert all("boats" not in t.as_dict() for t in suites.get_suite("quick").tasks)
+    assert all("boats" not in t.as_dict() for t in suite_file.get_suite("quick").tasks)
     assert fleet.MAX_BOATS == __import__("transboat_gym.multiagent.core").multiagent.core.MAX_BOATS
     # neither the paper nor the quick suite runs a fleet
     for name in ("paper", "quick"):
-        assert all(t.kind != "fleet" for t in suites.get_suite(name).tasks)
+        assert all(t.kind != "fleet" for t in suite_file.get_suite(name).tasks)
 
 
 def _row(boats, build, coll=0.0, success=1.0, layout="bridge", n=20):
@@ -163,7 +163,7 @@ def _row(boats, build, coll=0.0, success=1.0, layout="bridge", n=20):
 
 
 def test_the_target_is_reported_met_or_not_with_the_numbers():
-    suite = suites.get_suite("fleet")
+    suite = suite_file.get_suite("fleet")
     met = fleet.scaling(suite, [_row(1, 250.0), _row(2, 150.0), _row(4, 90.0)])
     (target,) = met["targets"]
     assert target["met"] and target["time_ratio"] == pytest.approx(0.36)

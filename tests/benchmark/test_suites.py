@@ -8,7 +8,7 @@ import types
 
 import pytest
 
-from transboat_bench import registry, suites
+from transboat_bench import registry, suite_file, suites
 
 
 def write(tmp_path, text, name="mine.yaml"):
@@ -18,7 +18,7 @@ def write(tmp_path, text, name="mine.yaml"):
 
 
 def test_the_paper_suite_is_the_papers_experiments():
-    suite = suites.get_suite("paper")
+    suite = suite_file.get_suite("paper")
     specs = suites.expand(suite)
     docking = [s for s in specs if s.kind == "docking" and s.policy == "nmpc"]
     assert len(docking) == 2 * 2 * 20  # forms x seas x 20 repetitions
@@ -37,7 +37,7 @@ def test_the_paper_suite_is_the_papers_experiments():
 
 def test_without_shipped_agents_the_agent_rows_are_skipped_with_a_note(monkeypatch):
     monkeypatch.setattr(registry, "available_agents", lambda: [])
-    suite = suites.get_suite("paper")
+    suite = suite_file.get_suite("paper")
     assert all(suites.SHIPPED_AGENT not in t.policies for t in suite.tasks)
     assert any("no shipped agent" in n for n in suite.notes)
 
@@ -46,7 +46,7 @@ def test_shipped_agents_join_the_tasks_they_were_trained_for(monkeypatch):
     monkeypatch.setattr(
         registry, "available_agents", lambda: ["sac-tracking-contracted", "ppo-docking"]
     )
-    suite = suites.get_suite("paper")
+    suite = suite_file.get_suite("paper")
     for t in suite.tasks:
         assert ("sac-tracking-contracted" in t.policies) == (t.kind == "tracking")
         assert ("ppo-docking" in t.policies) == (t.kind == "docking")
@@ -56,10 +56,10 @@ def test_shipped_agents_join_the_tasks_they_were_trained_for(monkeypatch):
 
 
 def test_episode_ids_are_stable_and_name_every_field():
-    spec = suites.expand(suites.get_suite("quick"))[0]
+    spec = suites.expand(suite_file.get_suite("quick"))[0]
     assert json.loads(spec.id) == [spec.suite, spec.task, spec.policy, spec.form, spec.sea,
                                    spec.seed]  # fmt: skip
-    assert suites.expand(suites.get_suite("quick"))[0].id == spec.id
+    assert suites.expand(suite_file.get_suite("quick"))[0].id == spec.id
 
 
 def test_a_yaml_suite_parses(tmp_path):
@@ -81,7 +81,7 @@ tasks:
     seeds: [4, 9]
 """,
     )
-    suite = suites.get_suite(path)
+    suite = suite_file.get_suite(path)
     assert suite.name == "mine"
     a, b = suite.tasks
     assert (a.name, a.kind, a.seeds, a.max_episode_steps) == ("fig8", "tracking", (0, 1, 2), 200)
@@ -114,21 +114,21 @@ tasks:
 )  # fmt: skip
 def test_a_malformed_yaml_suite_is_a_clear_error(tmp_path, text, message):
     with pytest.raises(ValueError, match=message):
-        suites.expand(suites.get_suite(write(tmp_path, text)))
+        suites.expand(suite_file.get_suite(write(tmp_path, text)))
 
 
 def test_an_unknown_suite_lists_the_valid_ones():
     with pytest.raises(ValueError, match="unknown suite 'papr'; valid ones are: paper, quick"):
-        suites.get_suite("papr")
+        suite_file.get_suite("papr")
     with pytest.raises(ValueError, match="does not exist"):
-        suites.get_suite("nowhere.yaml")
+        suite_file.get_suite("nowhere.yaml")
 
 
 def test_an_unknown_policy_lists_the_valid_ones(tmp_path, monkeypatch):
     monkeypatch.setattr(registry, "available_agents", lambda: ["sac-tracking-contracted"])
     path = write(tmp_path, "tasks:\n  - env: tracking\n    policies: [nmcp]\n")
     with pytest.raises(ValueError, match="unknown policy 'nmcp'") as err:
-        suites.expand(suites.get_suite(path))
+        suites.expand(suite_file.get_suite(path))
     for name in ("nmpc", "pid", "zero", "random", "module:Class", "sac-tracking-contracted"):
         assert name in str(err.value)
     with pytest.raises(ValueError, match="does not exist"):

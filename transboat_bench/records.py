@@ -1,0 +1,73 @@
+"""An episode's record: the line of ``episodes.jsonl`` every task's episode writes.
+
+:func:`record` lays out the line (the spec's identity, the metrics with non-finite values as
+``None``, the wall time, the trace); :func:`thin` and :func:`rounded` keep the traces for the
+plots small. The episode runners (:mod:`.single`, :mod:`.fleet`) share them, so their records
+have one shape.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+__all__ = ["TRACE_POINTS", "env_form", "record", "rounded", "thin"]
+
+#: traces kept for the plots are thinned to at most this many samples
+TRACE_POINTS = 400
+
+
+def env_form(form: str) -> Any:
+    """A suite's form name as the env's ``form`` option (a number in m stays a number)."""
+    try:
+        return float(form)
+    except ValueError:
+        return form
+
+
+def thin(n: int) -> np.ndarray:
+    """Indices of at most :data:`TRACE_POINTS` samples spread evenly over ``n`` (ends kept)."""
+    return np.unique(np.linspace(0, n - 1, min(n, TRACE_POINTS)).round().astype(int))
+
+
+def rounded(a: Any, digits: int = 5) -> list:
+    """``a`` as float64 rounded to ``digits`` decimals, as a (nested) list for JSON."""
+    return np.round(np.asarray(a, dtype=np.float64), digits).tolist()
+
+
+def _nan_to_none(x: float) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def record(
+    spec: Any,
+    steps: int,
+    terminated: bool,
+    metrics: dict[str, float],
+    t_wall: float,
+    trace: dict[str, Any],
+    **fields: Any,
+) -> dict[str, Any]:
+    """One line of ``episodes.jsonl``: the spec's identity (then ``fields``, e.g. a fleet's
+    ``boats`` and ``layout``), the metrics (non-finite as ``None``), the wall time since
+    ``t_wall`` (``time.perf_counter``) and the trace."""
+    return {
+        "id": spec.id,
+        "config": spec.config,
+        "suite": spec.suite,
+        "task": spec.task,
+        "env": spec.env_id,
+        "policy": spec.policy,
+        "form": spec.form,
+        "sea": spec.sea,
+        "seed": spec.seed,
+        **fields,
+        "steps": steps,
+        "terminated": terminated,
+        "metrics": {k: _nan_to_none(v) for k, v in metrics.items()},
+        "wall_s": round(time.perf_counter() - t_wall, 3),
+        "trace": trace,
+    }
