@@ -18,6 +18,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from transboat_gym.files import atomic_write_dir
+
 __all__ = [
     "CorruptCheckpointError",
     "latest_checkpoint",
@@ -52,24 +54,23 @@ def write_checkpoint(
     root.mkdir(parents=True, exist_ok=True)
     steps = int(model.num_timesteps)
     final = root / f"{_PREFIX}{steps:010d}"
-    tmp = root / f".{final.name}.tmp-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    model.save(tmp / "model.zip")
-    if hasattr(model, "replay_buffer") and model.replay_buffer is not None:
-        model.save_replay_buffer(tmp / "replay_buffer.pkl")
-    if vecnormalize is not None:
-        vecnormalize.save(str(tmp / "vecnormalize.pkl"))
-    files = {p.name: _sha256(p) for p in sorted(tmp.iterdir())}
-    meta = {**state, "num_timesteps": steps, "files": files, "written_at": time.time()}
-    with open(tmp / "state.json", "w") as fh:
-        json.dump(meta, fh, indent=1)
-        fh.flush()
-        os.fsync(fh.fileno())
-    if final.exists():  # same step written twice (e.g. interrupted right after a checkpoint)
-        shutil.rmtree(final)
-    os.replace(tmp, final)
+
+    def write(tmp: Path) -> None:
+        tmp.mkdir()
+        model.save(tmp / "model.zip")
+        if hasattr(model, "replay_buffer") and model.replay_buffer is not None:
+            model.save_replay_buffer(tmp / "replay_buffer.pkl")
+        if vecnormalize is not None:
+            vecnormalize.save(str(tmp / "vecnormalize.pkl"))
+        files = {p.name: _sha256(p) for p in sorted(tmp.iterdir())}
+        meta = {**state, "num_timesteps": steps, "files": files, "written_at": time.time()}
+        with open(tmp / "state.json", "w") as fh:
+            json.dump(meta, fh, indent=1)
+            fh.flush()
+            os.fsync(fh.fileno())
+
+    # the same step written twice (e.g. interrupted right after a checkpoint) replaces it
+    atomic_write_dir(final, write)
     for old in _checkpoints(root)[:-keep]:
         shutil.rmtree(old, ignore_errors=True)
     return final

@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from transboat_gym.files import atomic_write, atomic_write_text
+
 __all__ = [
     "PRETRAINED_DIR",
     "LoadedAgent",
@@ -180,11 +182,9 @@ def export_agent(
     """Write an agent bundle (``model.zip`` + ``agent.json``) atomically."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    tmp_zip = out / f".model.tmp-{os.getpid()}.zip"
-    model.save(tmp_zip, exclude=["replay_buffer", "rollout_buffer"])
-    os.replace(tmp_zip, out / "model.zip")
+    atomic_write(
+        out / "model.zip", lambda tmp: model.save(tmp, exclude=["replay_buffer", "rollout_buffer"])
+    )
     full = {**meta, "obs_normalization": normalization_stats(vecnormalize)}
-    tmp_json = out / f".agent.tmp-{os.getpid()}.json"
-    tmp_json.write_text(json.dumps(full, indent=1, default=str) + "\n")
-    os.replace(tmp_json, out / "agent.json")
+    atomic_write_text(out / "agent.json", json.dumps(full, indent=1, default=str) + "\n")
     return out

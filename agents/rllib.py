@@ -16,11 +16,12 @@ boat, through RLlib's ``ParallelPettingZooEnv`` (:func:`train_rllib_fleet`)::
 from __future__ import annotations
 
 import json
-import os
 import sys
 import time
 from pathlib import Path
 from typing import Any
+
+from transboat_gym.files import atomic_write_dir
 
 __all__ = [
     "RLLIB_ALGOS",
@@ -436,13 +437,7 @@ def _restore_if_present(algorithm, ckpt: Path) -> bool:
 
 def _save_atomic(algorithm, ckpt: Path) -> None:
     """``save_to_path`` into a temporary directory beside ``ckpt``, then rename it into place."""
-    tmp = ckpt.parent / f".{ckpt.name}.tmp-{os.getpid()}"
-    algorithm.save_to_path(str(tmp.resolve()))
-    if ckpt.exists():
-        import shutil
-
-        shutil.rmtree(ckpt)
-    os.replace(tmp, ckpt)
+    atomic_write_dir(ckpt, lambda tmp: algorithm.save_to_path(str(tmp.resolve())))
 
 
 def _lookup(result: dict[str, Any], key: str) -> Any:

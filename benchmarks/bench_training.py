@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 from pathlib import Path
 
@@ -28,6 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 import transboat_gym  # noqa: F401 - registers the ids
+from transboat_gym.files import atomic_write
 
 ID = "TransBoat/Tracking-v0"
 TRAJECTORIES = ("square", "hourglass")
@@ -258,9 +258,10 @@ def curves(agent_paths: list[str], out: Path) -> None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     out.mkdir(parents=True, exist_ok=True)
-    tmp = out / f".training_curves.{os.getpid()}.png"
-    fig.savefig(tmp, dpi=120, bbox_inches="tight", format="png")
-    os.replace(tmp, out / "training_curves.png")
+    atomic_write(
+        out / "training_curves.png",
+        lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight", format="png"),
+    )
     print(f"  wrote {out / 'training_curves.png'}")
 
 

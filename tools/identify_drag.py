@@ -28,6 +28,7 @@ from transboat_gym import labdata
 from transboat_gym.dynamics import PAPER_PARAMS
 from transboat_gym.dynamics.drag import QuadraticDrag, realistic_drag_path
 from transboat_gym.dynamics.propulsion import force_limits
+from transboat_gym.files import atomic_write_text
 from transboat_gym.sysid.fit import validate
 from transboat_gym.sysid.labrun import (
     by_expansion,
@@ -103,9 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         same = args.out.exists() and args.out.read_text() == text
         print("shipped JSON is up to date" if same else f"{args.out} differs from the logs' fit")
         return 0 if same else 1
-    tmp = args.out.with_name(f".{args.out.name}.tmp")
-    tmp.write_text(text)
-    tmp.replace(args.out)
+    atomic_write_text(args.out, text)
     print(f"wrote {args.out}")
     return 0
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import sys
 from pathlib import Path
@@ -18,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from agents.loading import PRETRAINED_DIR, read_meta  # noqa: E402
+from transboat_gym.files import atomic_write_text  # noqa: E402
 
 HEADER = """# Shipped agents
 
@@ -43,11 +43,7 @@ def write_index() -> Path:
             f"| `{d.name}` | {m['algo']} | `{m['env_id']}` | {opts} | {m.get('num_timesteps')} | "
             f"{float(m.get('train_wall_s', 0)) / 60:.1f} min | `{m.get('command', '')}` |"
         )
-    out = PRETRAINED_DIR / "README.md"
-    tmp = out.with_name(".README.md.tmp")
-    tmp.write_text(HEADER + "\n".join(rows) + "\n")
-    os.replace(tmp, out)
-    return out
+    return atomic_write_text(PRETRAINED_DIR / "README.md", HEADER + "\n".join(rows) + "\n")
 
 
 def main() -> int:

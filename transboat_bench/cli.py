@@ -19,6 +19,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from transboat_gym.files import atomic_write_text
+
 from . import (
     episode,
     plots,
@@ -136,10 +138,10 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         out = Path(args.out)
         written = [] if args.no_plots else plots.write_plots(out, records, result)
-        store.atomic_write_text(out / "summary.json", json.dumps(result, indent=1) + "\n")
+        atomic_write_text(out / "summary.json", json.dumps(result, indent=1) + "\n")
         timing = {"episodes": len(specs), "ran": len(todo), "workers": args.workers,
                   "engine": args.engine, "wall_s": time.perf_counter() - t0}  # fmt: skip
-        store.atomic_write_text(out / "report.md", report.markdown_report(result, timing, written))
+        atomic_write_text(out / "report.md", report.markdown_report(result, timing, written))
         wall = time.perf_counter() - t0
         print(f"wrote {out}/summary.json, report.md, {store.EPISODES}, {len(written)} plots")
     for note in result["notes"]:

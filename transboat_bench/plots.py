@@ -11,7 +11,7 @@
   time (mean of the completed builds, 95 % CI bars, the ideal ``t_1 / K`` dotted), fleet energy
   and success rate against the number of boats, one line per layout (and task, policy, form).
 
-Each is written atomically (:func:`.store.atomic_write_bytes`).
+Each is written atomically (:func:`transboat_gym.files.atomic_write_bytes`).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .store import atomic_write_bytes
+from transboat_gym.files import atomic_write_bytes
 
 __all__ = ["write_plots"]
 

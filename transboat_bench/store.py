@@ -5,45 +5,24 @@ episode finishes, so a killed run loses at most the episode in flight. :func:`op
 to touch a directory whose ``episodes.jsonl`` belongs to another run: without ``resume`` any
 existing record is an error, with ``resume`` every record must carry this suite's name and
 configuration hash. A torn last line (a kill mid-write) is dropped on resume. Everything else
-(``summary.json``, ``report.md``, the plots) is written to a temporary file and moved into
-place with ``os.replace``, so a reader never sees half a file.
+(``summary.json``, ``report.md``, the plots) is written atomically
+(:mod:`transboat_gym.files`), so a reader never sees half a file.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
-__all__ = ["EPISODES", "EpisodeStore", "atomic_write_bytes", "atomic_write_text", "open_store"]
+from transboat_gym.files import atomic_write_text
+
+__all__ = ["EPISODES", "EpisodeStore", "open_store"]
 
 EPISODES = "episodes.jsonl"
-_UMASK = os.umask(0o022)
-os.umask(_UMASK)
 _RECORD_START = b'{"id":'  # how every record this module writes begins
 _REQUIRED = ("id", "config", "suite", "task", "policy", "form", "sea", "seed", "metrics")
-
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; keep the files' usual mode
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def _read_records(path: Path) -> tuple[list[dict[str, Any]], bool]:

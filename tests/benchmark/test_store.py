@@ -66,10 +66,3 @@ def test_resume_needs_an_out_dir_and_out_must_be_a_directory(tmp_path):
     (tmp_path / "file").write_text("x")
     with pytest.raises(ValueError, match="not a directory"):
         store.open_store(str(tmp_path / "file"), "s", "c", resume=False)
-
-
-def test_atomic_write_leaves_no_temporary_file(tmp_path):
-    store.atomic_write_text(tmp_path / "a.json", "1")
-    store.atomic_write_text(tmp_path / "a.json", "2")
-    assert [p.name for p in tmp_path.iterdir()] == ["a.json"]
-    assert (tmp_path / "a.json").read_text() == "2"

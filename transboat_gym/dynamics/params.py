@@ -17,12 +17,18 @@ import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from .._validate import as_float_array, check_finite, check_in_range, load_json_file, reject_unknown
+from .._validate import (
+    as_float_array,
+    check_finite,
+    check_in_range,
+    load_json_file,
+    reject_unknown,
+)
+from ..files import atomic_write_text
 
 __all__ = [
     "HYDRO_NAMES",
@@ -267,10 +273,7 @@ class TransBoatParams:
 
     def to_json(self, path: str | os.PathLike[str]) -> None:
         """Write the parameters as JSON, atomically (a temporary file renamed into place)."""
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-        tmp.write_text(json.dumps(self.to_dict(), indent=2) + "\n")
-        os.replace(tmp, path)
+        atomic_write_text(path, json.dumps(self.to_dict(), indent=2) + "\n")
 
     def __repr__(self) -> str:
         b = f", batch_shape={self.batch_shape}" if self.batch_shape else ""

@@ -44,6 +44,7 @@ from .._validate import (
     check_last_axis,
     load_json_file,
 )
+from ..files import atomic_write_text
 
 __all__ = [
     "BOARD_COMMAND_RANGE",
@@ -374,10 +375,7 @@ class PropulsionMap:
 
     def to_json(self, path: str | os.PathLike[str]) -> None:
         """Write the table as JSON, atomically (a temporary file renamed into place)."""
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-        tmp.write_text(self.to_json_text())
-        os.replace(tmp, path)
+        atomic_write_text(path, self.to_json_text())
 
     @classmethod
     def default(cls) -> PropulsionMap:

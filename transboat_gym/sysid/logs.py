@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from ..files import atomic_write
 from .manoeuvres import COLUMNS, estimate_velocities
 from .motive import read_motive_csv
 
@@ -312,26 +313,33 @@ def write_log(log: Mapping[str, Any], path: str | os.PathLike[str]) -> None:
     """Write a log as a column table (``.csv``), Parquet or hardware JSON lines, atomically."""
     path = Path(path)
     cols = validate_log(log, str(path))
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     suffix = path.suffix.lower()
     if suffix == ".csv":
         data = np.stack([cols[c] for c in COLUMNS], axis=-1)
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(",".join(COLUMNS) + "\n")
-            for row in data:
-                fh.write(",".join(repr(float(x)) for x in row) + "\n")
+
+        def write(tmp: Path) -> None:
+            with open(tmp, "w", encoding="utf-8") as fh:
+                fh.write(",".join(COLUMNS) + "\n")
+                for row in data:
+                    fh.write(",".join(repr(float(x)) for x in row) + "\n")
+
     elif suffix in (".parquet", ".pq"):
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        pq.write_table(pa.table({c: cols[c] for c in COLUMNS}), tmp)
+        def write(tmp: Path) -> None:
+            pq.write_table(pa.table({c: cols[c] for c in COLUMNS}), tmp)
+
     elif suffix == ".jsonl":
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(json.dumps({"format": HARDWARE_FORMAT, "version": 1}) + "\n")
-            for k in range(len(cols["t"])):
-                row = {c: float(cols[c][k]) for c in COLUMNS if not c.startswith("f")}
-                row["f"] = [float(cols[f"f{j}"][k]) for j in range(1, 5)]
-                fh.write(json.dumps(row) + "\n")
+
+        def write(tmp: Path) -> None:
+            with open(tmp, "w", encoding="utf-8") as fh:
+                fh.write(json.dumps({"format": HARDWARE_FORMAT, "version": 1}) + "\n")
+                for k in range(len(cols["t"])):
+                    row = {c: float(cols[c][k]) for c in COLUMNS if not c.startswith("f")}
+                    row["f"] = [float(cols[f"f{j}"][k]) for j in range(1, 5)]
+                    fh.write(json.dumps(row) + "\n")
+
     else:
         raise ValueError(f"log {path}: unknown format {suffix!r}; valid: .csv, .parquet, .jsonl")
-    os.replace(tmp, path)
+    atomic_write(path, write)

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..dynamics.params import HYDRO_NAMES, PAPER_PARAMS, TransBoatParams
+from ..files import atomic_write
 from .models import DRAG_NAMES
 
 __all__ = ["plot_identification"]
@@ -30,9 +31,7 @@ def _pyplot() -> Any:
 
 
 def _save(fig: Any, path: Path) -> None:
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, path)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110))
 
 
 def plot_identification(

@@ -16,13 +16,13 @@ import json
 import math
 import os
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..dynamics.drag import QuadraticDrag
 from ..dynamics.params import HYDRO_NAMES, PAPER_PARAMS, TransBoatParams
+from ..files import atomic_write_text
 from .models import DRAG_NAMES
 
 __all__ = [
@@ -107,15 +107,8 @@ def load_drag(doc: Mapping[str, Any]) -> QuadraticDrag | None:
 def write_json(path: str | os.PathLike[str], doc: Mapping[str, Any]) -> str:
     """Write ``doc`` as indented JSON atomically (a temporary file renamed into place);
     returns the text written."""
-    path = Path(path)
     text = json.dumps(doc, indent=2) + "\n"
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    atomic_write_text(path, text)
     return text
 
 
