@@ -23,6 +23,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from transboat_gym.validation import reject_unknown
+
 __all__ = [
     "BatchController",
     "Policy",
@@ -49,13 +51,7 @@ class Policy(Protocol):
 
 def check_options(given: Mapping[str, Any], valid: Iterable[str], who: str) -> None:
     """Raise ``ValueError`` for option names outside ``valid``, listing the valid ones."""
-    valid = sorted(valid)
-    unknown = sorted(set(given) - set(valid))
-    if unknown:
-        raise ValueError(
-            f"unknown {who} option {', '.join(map(repr, unknown))}; "
-            f"valid ones are: {', '.join(valid)}"
-        )
+    reject_unknown(given, valid, f"{who} option")
 
 
 def _is_core(obj: Any) -> bool:

@@ -49,6 +49,8 @@ from typing import Any
 
 import numpy as np
 
+from transboat_gym.validation import check_positive_int
+
 from ..planners import Controller, _Planner, _wrap
 from .right_of_way import RightOfWay
 from .state import (
@@ -180,9 +182,7 @@ class FleetPlanner(RightOfWay):
         working = own.get("max_working", 2)
         if not (0.0 < self.safety <= 1.0):
             raise ValueError(f"safety_m must lie in (0, 1] m, got {self.safety}")
-        if isinstance(working, bool) or not isinstance(working, (int, np.integer)) or working < 1:
-            raise ValueError(f"max_working must be a positive integer, got {working!r}")
-        self.max_working = min(int(working), self.K)
+        self.max_working = min(check_positive_int(working, "max_working"), self.K)
         self.driver = _FleetDriver(self, controller, **options)
         self.controller = self.driver.controller
         c = self.core

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from transboat_gym.dynamics.params import HYDRO_NAMES, TransBoatParams
+from transboat_gym.validation import check_dt
 
 __all__ = ["hydro", "qdot", "qdot_function", "require_casadi", "rk4_function", "rk4_step"]
 
@@ -100,8 +101,7 @@ def qdot_function(params: TransBoatParams) -> Any:
 def rk4_function(params: TransBoatParams, dt: float) -> Any:
     """``casadi.Function("rk4", [q, f, l], [q_next])``: one RK4 step of ``dt`` [s]."""
     ca = require_casadi()
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+    dt = check_dt(dt)
     q, f, l = ca.SX.sym("q", 6), ca.SX.sym("f", 4), ca.SX.sym("l")
     return ca.Function(
         "rk4", [q, f, l], [rk4_step(q, f, l, float(dt), params)], ["q", "f", "l"], ["q_next"]

@@ -36,6 +36,7 @@ import numpy as np
 from transboat_gym.dynamics.mechanism import CONTRACTED_BOAT_LENGTH_M
 from transboat_gym.tasks.references import POOL_HALF_SIZE_M
 from transboat_gym.tasks.tracking import OBS_HIGH, OBS_LOW, TRACKING_OBS
+from transboat_gym.validation import check_dt, check_positive_int
 
 from ..policy import (
     BatchController,
@@ -86,10 +87,6 @@ def _weights(value: Any) -> Weights:
     raise ValueError(
         f"weights must be a baselines.nmpc.Weights or a dict of Q, H, Q_N, R, got {value!r}"
     )
-
-
-def _positive_int(value: Any) -> bool:
-    return not isinstance(value, bool) and isinstance(value, (int, np.integer)) and value >= 1
 
 
 def _bound_vector(value: Any, name: str, fill: float) -> np.ndarray:
@@ -144,24 +141,16 @@ class NMPC(BatchController):
         self.n_obs = _N_TASK_OBS + self.n_act
 
         horizon = options.get("horizon", 20)
-        if not _positive_int(horizon):
-            raise ValueError(f"horizon must be a positive integer, got {horizon!r}")
+        horizon = check_positive_int(horizon, "horizon")
         dt = options.get("dt")
-        dt = self.env_dt if dt is None else dt
-        try:
-            dt = float(dt)
-        except (TypeError, ValueError):
-            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}") from None
-        if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
-        self.horizon, self.dt = int(horizon), dt
+        dt = check_dt(self.env_dt if dt is None else dt)
+        self.horizon, self.dt = horizon, dt
         self.weights = _weights(options.get("weights", PAPER_WEIGHTS))
         kind = parse_solver(options.get("solver", SolverKind.SQP_QRQP))
         fallback = options.get("fallback", SolverKind.IPOPT)
         fallback = None if fallback is None else parse_solver(fallback, "fallback")
         max_iter = options.get("max_iter", 3)
-        if not _positive_int(max_iter):
-            raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
+        max_iter = check_positive_int(max_iter, "max_iter")
         try:
             tol = float(options.get("tol", 1e-6))
         except (TypeError, ValueError):

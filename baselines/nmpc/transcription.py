@@ -25,13 +25,13 @@ shooting gaps ``RK4(q(k), u(k)) - q(k+1) = 0``, 6 each. Parameter vector
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from transboat_gym.dynamics.params import TransBoatParams
+from transboat_gym.validation import check_dt
 
 from .model import require_casadi, rk4_step
 
@@ -177,9 +177,7 @@ def transcribe(
     if isinstance(horizon, bool) or int(horizon) != horizon or horizon < 1:
         raise ValueError(f"horizon must be a positive integer, got {horizon!r}")
     horizon = int(horizon)
-    dt = float(dt)
-    if not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+    dt = check_dt(dt)
     if not isinstance(weights, Weights):
         raise ValueError(f"weights must be a baselines.nmpc.Weights, got {type(weights).__name__}")
 

@@ -15,6 +15,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from ..validation import check_dt
+
 __all__ = ["Backend", "Command", "Observation", "Pacer"]
 
 
@@ -96,8 +98,7 @@ class Pacer:
     """
 
     def __init__(self, dt: float, time_scale: float = 1.0) -> None:
-        if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+        dt = check_dt(dt)
         if not (math.isfinite(time_scale) and time_scale > 0):
             raise ValueError(f"time_scale must be a positive factor, got {time_scale!r}")
         self.period = dt / time_scale

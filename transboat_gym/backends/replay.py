@@ -18,13 +18,13 @@ hardware extra. Stepping past the last sample of the episode raises :class:`EndO
 from __future__ import annotations
 
 import json
-import math
 import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..validation import check_dt
 from .base import Command, Observation
 
 __all__ = ["EndOfLog", "ReplayBackend"]
@@ -101,9 +101,7 @@ class ReplayBackend:
             dt = self.header.get("dt")
         if dt is None:
             dt = float(np.median(np.diff([s["t"] for s in self.samples])))
-        if not (math.isfinite(float(dt)) and float(dt) > 0):
-            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
-        self.dt = float(dt)
+        self.dt = check_dt(dt)
         self.episode = -1
         self._k = -1
         self._end = 0

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..dynamics import api, mechanism, propulsion
 from ..dynamics.params import PAPER_PARAMS, TransBoatParams
+from ..validation import check_dt
 from .base import Command, Observation
 
 __all__ = ["SimBackend"]
@@ -35,9 +36,7 @@ class SimBackend:
         params: TransBoatParams = PAPER_PARAMS,
         servo_rate_m_s: float = mechanism.DEFAULT_EXPANSION_RATE_M_S,
     ) -> None:
-        if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
-        self.dt = float(dt)
+        self.dt = check_dt(dt)
         self.params = params
         self.servo_rate = float(servo_rate_m_s)
         self._map = propulsion.PropulsionMap.default()

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_float_array, check_dt, check_finite, check_last_axis
+from ..validation import as_float_array, check_dt, check_finite, check_last_axis
 from .params import PAPER_PARAMS, TransBoatParams
 
 __all__ = ["step", "step_plant"]

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_float_array, check_finite, check_last_axis
+from ..validation import as_float_array, check_finite, check_last_axis
 from .params import PAPER_PARAMS, TransBoatParams
 from .waves import GRAVITY, HULL, Hull, _scalar, _set_scalars
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_float_array, check_finite, check_last_axis
+from ..validation import as_float_array, check_finite, check_last_axis
 
 __all__ = ["Current", "current_velocity"]
 

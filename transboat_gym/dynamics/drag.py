@@ -26,7 +26,13 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_float_array, check_finite, check_in_range, load_json_file, reject_unknown
+from ..validation import (
+    as_float_array,
+    check_finite,
+    check_in_range,
+    load_json_file,
+    reject_unknown,
+)
 
 __all__ = ["QuadraticDrag", "load_realistic_drag", "realistic_drag_path"]
 

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from .._validate import as_float_array, check_dt, check_finite, check_in_range
+from ..validation import as_float_array, check_dt, check_finite, check_in_range
 
 __all__ = [
     "CONTRACTED_BOAT_LENGTH_M",

@@ -21,14 +21,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .._validate import (
+from ..files import atomic_write_text
+from ..validation import (
     as_float_array,
     check_finite,
     check_in_range,
     load_json_file,
     reject_unknown,
 )
-from ..files import atomic_write_text
 
 __all__ = [
     "HYDRO_NAMES",

@@ -42,7 +42,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .._validate import as_float_array, check_dt, check_finite, check_last_axis, reject_unknown
+from ..validation import as_float_array, check_dt, check_finite, check_last_axis, reject_unknown
 from .api import _k, step, step_plant
 from .attitude import AttitudeParams, attitude_step, thrust_heel
 from .current import Current, current_velocity

@@ -37,14 +37,14 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import (
+from ..files import atomic_write_text
+from ..validation import (
     as_float_array,
     check_finite,
     check_in_range,
     check_last_axis,
     load_json_file,
 )
-from ..files import atomic_write_text
 
 __all__ = [
     "BOARD_COMMAND_RANGE",

@@ -23,7 +23,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .._validate import as_float_array, check_finite, check_last_axis
+from ..validation import as_float_array, check_finite, check_last_axis
 
 __all__ = ["MocapSensor", "SensorState", "sensor_measure", "sensor_reset"]
 

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_float_array, check_dt, check_finite, check_last_axis
+from ..validation import as_float_array, check_dt, check_finite, check_last_axis
 from .propulsion import N_THRUSTERS, PropulsionMap
 
 __all__ = [

@@ -23,7 +23,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .._validate import as_float_array, check_finite, check_in_range, check_last_axis
+from ..validation import as_float_array, check_finite, check_in_range, check_last_axis
 from .params import PAPER_PARAMS, TransBoatParams
 
 __all__ = [

@@ -18,8 +18,7 @@ import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
-from .._validate import reject_unknown
-from .options import parse_positive
+from ..validation import check_positive, reject_unknown
 
 __all__ = ["CoreEnv", "CoreVectorEnv"]
 
@@ -191,7 +190,7 @@ class CoreVectorEnv(gym.vector.VectorEnv):
         self.metadata = {**self.metadata, "autoreset_mode": _AUTORESET[mode]}
         self._same_step = mode == "same_step"
         steps = self.default_max_episode_steps if max_episode_steps is None else max_episode_steps
-        self.max_episode_steps = parse_positive(steps, "max_episode_steps", "steps", integer=True)
+        self.max_episode_steps = check_positive(steps, "max_episode_steps", "steps", integer=True)
         self.core = self.core_class(num_envs, **options)
         self.num_envs = self.core.n
         self.single_observation_space, self.single_action_space = self.core.spaces()

@@ -25,8 +25,9 @@ from ..dynamics import waves as waves_mod
 from ..dynamics.attitude import AttitudeParams
 from ..dynamics.params import HYDRO_NAMES, TransBoatParams, load_params
 from ..render.scene import BoatView
+from ..validation import check_dt, check_positive
 from .actions import check_action_batch, decode_actions, servo_expansion
-from .options import Fidelity, parse_fidelity, parse_form, parse_positive
+from .options import Fidelity, parse_fidelity, parse_form
 
 __all__ = ["SEA_STATES", "BoatBatch", "parse_sea_state"]
 
@@ -70,11 +71,11 @@ class BoatBatch:
         extra_actions: tuple[str, ...] = (),
         attitude: bool = False,
     ) -> None:
-        self.n = parse_positive(num_envs, "num_envs", "envs", integer=True)
+        self.n = check_positive(num_envs, "num_envs", "envs", integer=True)
         self.form = parse_form(form)
         self.fidelity = parse_fidelity(fidelity)
         self.sea = parse_sea_state(sea_state)
-        self.dt = parse_positive(dt, "dt", "s")
+        self.dt = check_dt(dt)
         self.params: TransBoatParams = load_params(params)
         if self.params.batch_shape:
             raise ValueError(

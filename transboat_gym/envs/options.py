@@ -1,7 +1,7 @@
 """The options every TransBoat env takes, parsed once into enums and plain values.
 
 A bad value is a ``ValueError`` that lists the valid ones; an unknown keyword is rejected by the
-env itself (``_validate.reject_unknown``).
+env itself (``validation.reject_unknown``).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 
 from ..dynamics.params import PAPER_PARAMS
 
-__all__ = ["Fidelity", "Form", "FormSpec", "parse_fidelity", "parse_form", "parse_positive"]
+__all__ = ["Fidelity", "Form", "FormSpec", "parse_fidelity", "parse_form"]
 
 
 class Form(str, enum.Enum):
@@ -78,15 +78,3 @@ def parse_fidelity(spec: Any) -> Fidelity:
         raise ValueError(
             f"unknown fidelity {spec!r}; valid ones are: {', '.join(f.value for f in Fidelity)}"
         ) from None
-
-
-def parse_positive(value: Any, name: str, unit: str, integer: bool = False) -> Any:
-    """A positive finite number (an int if ``integer``), or a ``ValueError`` naming ``name``."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number ({unit}), got {value!r}") from None
-    if not (np.isfinite(v) and v > 0) or (integer and v != int(v)):
-        kind = "integer" if integer else "number"
-        raise ValueError(f"{name} must be a positive {kind} ({unit}), got {value!r}")
-    return int(v) if integer else v

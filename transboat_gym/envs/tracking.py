@@ -11,14 +11,13 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import reject_unknown
 from ..dynamics import mechanism
 from ..render.scene import Scene
 from ..tasks import references as refs
 from ..tasks import tracking as task
+from ..validation import check_positive, reject_unknown
 from .base import CoreEnv, CoreVectorEnv
 from .boats import BoatBatch
-from .options import parse_positive
 
 __all__ = ["TrackingCore", "TrackingEnv", "TrackingVectorEnv"]
 
@@ -63,7 +62,7 @@ class TrackingCore(BoatBatch):
         **boat_options: Any,
     ) -> None:
         super().__init__(num_envs, **boat_options)
-        self.speed = parse_positive(speed_mps, "speed_mps", "m/s")
+        self.speed = check_positive(speed_mps, "speed_mps", "m/s")
         self.reset_noise = float(reset_noise_m)
         if not (np.isfinite(self.reset_noise) and self.reset_noise >= 0):
             raise ValueError(f"reset_noise_m must be >= 0 m, got {reset_noise_m!r}")

@@ -13,8 +13,8 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from .._validate import reject_unknown
 from ..tasks.bridge import BRIDGE_OBS
+from ..validation import reject_unknown
 from .core import ConstructionCore
 from .kernels import TERMS
 

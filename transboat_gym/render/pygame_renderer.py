@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_float_array, check_finite
 from ..dynamics.params import PAPER_PARAMS, TransBoatParams
+from ..validation import as_float_array, check_finite
 from .scene import Scene
 
 __all__ = ["RENDER_MODES", "RenderMode", "Renderer"]

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_float_array, check_finite
+from ..validation import as_float_array, check_finite
 
 __all__ = [
     "POOL_HALF_SIZE_M",

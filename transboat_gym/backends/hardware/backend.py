@@ -12,7 +12,6 @@ already at neutral.
 from __future__ import annotations
 
 import atexit
-import math
 import signal
 import threading
 import time
@@ -23,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ...dynamics import propulsion
+from ...validation import check_dt
 from ..base import Command, Observation, Pacer
 from .config import HardwareConfig, load_config
 from .emulator import NEUTRAL_US
@@ -48,9 +48,7 @@ class HardwareBackend:
         if cfg.mocap.time_scale != cfg.time_scale:
             cfg = cfg.replace(mocap=replace(cfg.mocap, time_scale=cfg.time_scale))
         self.config: HardwareConfig = cfg
-        if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
-        self.dt = float(dt)
+        self.dt = check_dt(dt)
         self.time_scale = cfg.time_scale
         self._map = propulsion.PropulsionMap.default()
         self._closed = False

@@ -1,8 +1,8 @@
-"""Input checks shared by the whole package.
+"""Input checks shared by the core, the baselines, the agents and the benchmark.
 
-Every public function that takes an array from a user runs it through these, so that a wrong
-shape, a NaN or an out-of-range value is a ``ValueError`` that names the argument and what is
-allowed, never a silent NaN further down.
+Every public function that takes an array or a setting from a user runs it through these, so
+that a wrong shape, a NaN, an out-of-range value, a bad time step or count, or an unknown option
+is a ``ValueError`` that names the argument and what is allowed, never a silent NaN further down.
 """
 
 from __future__ import annotations
@@ -22,6 +22,9 @@ __all__ = [
     "check_finite",
     "check_in_range",
     "check_last_axis",
+    "check_positive",
+    "check_positive_int",
+    "is_positive_int",
     "load_json_file",
     "reject_unknown",
 ]
@@ -51,8 +54,33 @@ def check_dt(dt: Any, name: str = "dt") -> float:
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a positive number of seconds, got {dt!r}") from None
     if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f"{name} must be a positive, finite number of seconds, got {value}")
+        raise ValueError(f"{name} must be a positive number of seconds, got {value!r}")
     return value
+
+
+def check_positive(value: Any, name: str, unit: str, integer: bool = False) -> Any:
+    """A positive finite number (an int if ``integer``: a whole number, ``2.0`` allowed), or a
+    ``ValueError`` naming ``name`` and its ``unit``."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a positive number ({unit}), got {value!r}") from None
+    if not (np.isfinite(v) and v > 0) or (integer and v != int(v)):
+        kind = "integer" if integer else "number"
+        raise ValueError(f"{name} must be a positive {kind} ({unit}), got {value!r}")
+    return int(v) if integer else v
+
+
+def is_positive_int(value: Any) -> bool:
+    """Whether ``value`` is an integer >= 1 (a Python or NumPy int; not a bool, not ``2.0``)."""
+    return not isinstance(value, bool) and isinstance(value, (int, np.integer)) and value >= 1
+
+
+def check_positive_int(value: Any, name: str) -> int:
+    """``value`` as an int if :func:`is_positive_int`, else a ``ValueError`` naming ``name``."""
+    if not is_positive_int(value):
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
 
 
 def check_finite(arr: np.ndarray, name: str) -> None:
