@@ -34,7 +34,6 @@ from . import (
     summary,
     tasks,
 )
-from . import fleet as fleet_mod
 
 __all__ = ["main"]
 
@@ -79,7 +78,9 @@ def _list() -> None:
             print(f"  {t.name}: {t.env_id} {dict(t.options)}{own} policies {list(t.policies)} "
                   f"forms {list(t.forms)} seas {list(t.seas)} seeds {len(t.seeds)}")  # fmt: skip
     print(f"built-in policies: {', '.join(registry.BUILTINS)}; also module:Class, agent.zip")
-    print(f"fleet policies (env fleet): {', '.join(fleet_mod.POLICIES)}; also module:Class")
+    print(
+        f"fleet policies (env fleet): {', '.join(tasks.get('fleet').policies)}; also module:Class"
+    )
     print(f"shipped agents: {', '.join(registry.available_agents()) or 'none yet'}")
 
 

@@ -22,6 +22,7 @@ from .records import env_form, record, rounded, thin
 
 __all__ = [
     "RESERVED_OPTIONS",
+    "FinalMetrics",
     "bridge_metrics",
     "docking_metrics",
     "episodes",
