@@ -37,7 +37,8 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import (
+from ..files import atomic_write_text
+from ..validation import (
     as_float_array,
     check_finite,
     check_in_range,
@@ -374,10 +375,7 @@ class PropulsionMap:
 
     def to_json(self, path: str | os.PathLike[str]) -> None:
         """Write the table as JSON, atomically (a temporary file renamed into place)."""
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-        tmp.write_text(self.to_json_text())
-        os.replace(tmp, path)
+        atomic_write_text(path, self.to_json_text())
 
     @classmethod
     def default(cls) -> PropulsionMap:

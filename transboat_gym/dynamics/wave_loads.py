@@ -16,7 +16,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .._validate import as_float_array, check_finite, check_last_axis
+from ..validation import as_float_array, check_finite, check_last_axis
 from .hull import HULL, Hull
 from .params import PAPER_PARAMS, TransBoatParams
 from .water import GRAVITY

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_float_array, check_finite, check_in_range
+from ..validation import as_float_array, check_finite, check_in_range
 from .scalars import check_scalar, set_scalar_fields
 from .water import GRAVITY, POOL_DEPTH_M
 

@@ -18,8 +18,7 @@ import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
-from .._validate import reject_unknown
-from .options import parse_positive
+from ..validation import check_positive, reject_unknown
 from .spec import BoatSpec, ObsMode, controller_space, parse_obs_mode
 
 __all__ = ["CoreEnv", "CoreVectorEnv"]
@@ -39,7 +38,7 @@ def _split_obs_mode(kwargs: dict[str, Any], core_class: type) -> tuple[ObsMode, 
     steps = kwargs.pop("reference_steps", None)
     if steps is None:
         return mode, (DEFAULT_REFERENCE_STEPS if mode is ObsMode.CONTROLLER else 0)
-    steps = parse_positive(steps, "reference_steps", "control steps", integer=True)
+    steps = check_positive(steps, "reference_steps", "control steps", integer=True)
     if mode is not ObsMode.CONTROLLER:
         raise ValueError("reference_steps is the window of obs_mode='controller'; pass both")
     return mode, steps
@@ -257,7 +256,7 @@ class CoreVectorEnv(gym.vector.VectorEnv):
         self.metadata = {**self.metadata, "autoreset_mode": _AUTORESET[mode]}
         self._same_step = mode == "same_step"
         steps = self.default_max_episode_steps if max_episode_steps is None else max_episode_steps
-        self.max_episode_steps = parse_positive(steps, "max_episode_steps", "steps", integer=True)
+        self.max_episode_steps = check_positive(steps, "max_episode_steps", "steps", integer=True)
         self.core = self.core_class(num_envs, **options)
         self.num_envs = self.core.n
         self._observer = _Observer(self.core, obs_mode, ref_steps)

@@ -3,7 +3,7 @@
 Usage: ``transboat-bench [--suite paper|quick|fleet|FILE.yaml] [--policy NAME ...] [--workers K]
 [--engine process|ray [--address ADDR]] [--out DIR [--resume]] [--no-plots] [--quiet]``;
 ``transboat-bench --list`` names the suites and policies. Also ``python -m
-transboat_gym.benchmark``. Exit status: 0 on success, 1 when an episode raised, 2 on bad input
+transboat_bench``. Exit status: 0 on success, 1 when an episode raised, 2 on bad input
 (nothing written), 130 when interrupted; after 1 or 130 what finished is in
 ``DIR/episodes.jsonl``: rerun with ``--resume``.
 """
@@ -19,8 +19,21 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from . import episode, plots, registry, report, runner, schema, store, suites, summary
-from . import fleet as fleet_mod
+from transboat_gym.files import atomic_write_text
+
+from . import (
+    episode,
+    plots,
+    registry,
+    report,
+    runner,
+    schema,
+    store,
+    suite_file,
+    suites,
+    summary,
+    tasks,
+)
 
 __all__ = ["main"]
 
@@ -61,11 +74,13 @@ def _list() -> None:
         n = len(suites.expand(suites.resolve_agents(suite)))
         print(f"suite {name}: {suite.description} ({n} episodes)")
         for t in suite.tasks:
-            fleet = f" boats {list(t.boats)} layouts {list(t.layouts)}" if t.kind == "fleet" else ""
-            print(f"  {t.name}: {t.env_id} {dict(t.options)}{fleet} policies {list(t.policies)} "
+            own = "".join(f" {f} {list(getattr(t, f))}" for f in tasks.get(t.kind).suite_fields)
+            print(f"  {t.name}: {t.env_id} {dict(t.options)}{own} policies {list(t.policies)} "
                   f"forms {list(t.forms)} seas {list(t.seas)} seeds {len(t.seeds)}")  # fmt: skip
     print(f"built-in policies: {', '.join(registry.BUILTINS)}; also module:Class, agent.zip")
-    print(f"fleet policies (env fleet): {', '.join(fleet_mod.POLICIES)}; also module:Class")
+    print(
+        f"fleet policies (env fleet): {', '.join(tasks.get('fleet').policies)}; also module:Class"
+    )
     print(f"shipped agents: {', '.join(registry.available_agents()) or 'none yet'}")
 
 
@@ -78,7 +93,7 @@ def _timing_by_task(records: list[dict[str, Any]]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
-    suite = suites.get_suite(args.suite)
+    suite = suite_file.get_suite(args.suite)
     if args.policy:
         suite = replace(
             suite, tasks=tuple(replace(t, policies=tuple(args.policy)) for t in suite.tasks)
@@ -124,10 +139,10 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         out = Path(args.out)
         written = [] if args.no_plots else plots.write_plots(out, records, result)
-        store.atomic_write_text(out / "summary.json", json.dumps(result, indent=1) + "\n")
+        atomic_write_text(out / "summary.json", json.dumps(result, indent=1) + "\n")
         timing = {"episodes": len(specs), "ran": len(todo), "workers": args.workers,
                   "engine": args.engine, "wall_s": time.perf_counter() - t0}  # fmt: skip
-        store.atomic_write_text(out / "report.md", report.markdown_report(result, timing, written))
+        atomic_write_text(out / "report.md", report.markdown_report(result, timing, written))
         wall = time.perf_counter() - t0
         print(f"wrote {out}/summary.json, report.md, {store.EPISODES}, {len(written)} plots")
     for note in result["notes"]:
