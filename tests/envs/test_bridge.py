@@ -209,17 +209,23 @@ def test_capture_needs_the_magnet_and_the_envelope():
     env, core = make(design=docked_design())
     _, _, _, _, info = env.step(np.zeros(5))  # magnet off: nothing happens
     assert not info["carrying"]
-    core.q[1, 0] += 0.03  # 3 cm sideways: outside the damper's 2.5 cm
+    q = core.q[:, 0].copy()
+    q[1] += 0.03  # 3 cm sideways: outside the damper's 2.5 cm
+    core.place(0, q)
     _, _, _, _, info = env.step(np.r_[np.zeros(4), 1.0])
     assert not info["carrying"]
-    core.q[1, 0] -= 0.03
-    core.q[3:, 0] = 0.0
+    q = core.q[:, 0].copy()
+    q[1] -= 0.03
+    q[3:] = 0.0
+    core.place(0, q)
     capture(env, core)
 
 
 def test_magnet_pulls_block_and_boat_together():
     env, core = make(design=docked_design())
-    core.q[0, 0] += 0.05  # a 5 cm gap: beyond the envelope, within the magnet's 6 cm reach
+    q = core.q[:, 0].copy()
+    q[0] += 0.05  # a 5 cm gap: beyond the envelope, within the magnet's 6 cm reach
+    env.reset(seed=0, options={"q0": q})
     boat_x, block_x = core.q[0, 0], core.qb[0, 0]
     _, _, _, _, info = env.step(np.r_[np.zeros(4), 1.0])
     assert not info["carrying"]
@@ -286,7 +292,7 @@ def test_assembly_docks_the_boat_to_the_bridge_until_the_magnet_is_off():
     # carry it to slot 0: put the boat where the carried block sits 1 cm off the bridge's line
     d = ARM + BlockParams().width_m / 2
     sx, sy, _ = core.slots[0]
-    core.q[:, 0] = [sx - d - 0.01, sy, 0.0, 0.0, 0.0, 0.0]
+    core.place(0, [sx - d - 0.01, sy, 0.0, 0.0, 0.0, 0.0])
     _, _, _, _, info = env.step(np.r_[np.zeros(4), 1.0])
     assert info["blocks_placed"] == 1 and info["docked"] and not info["carrying"]
     assert info["placement_error_m"] == pytest.approx(0.01)
@@ -302,10 +308,12 @@ def test_assembly_docks_the_boat_to_the_bridge_until_the_magnet_is_off():
 
 def test_collision_and_wall_penalties():
     env, core = make()
-    core.q[:2, 0] = core.qb[:2, 0]  # the hull over the pickup block
+    q = core.q[:, 0].copy()
+    q[:2] = core.qb[:2, 0]  # the hull over the pickup block
+    env.reset(seed=0, options={"q0": q})
     _, _, term, _, info = env.step(np.zeros(5))
     assert info["reward_terms"]["collision"] == -0.5 and not term
-    core.q[:, 0] = [2.5, 0.0, 0.0, 0.0, 0.0, 0.0]  # hull past the wall at x = 3 m
+    core.place(0, [2.5, 0.0, 0.0, 0.0, 0.0, 0.0])  # hull past the wall at x = 3 m
     _, _, term, _, info = env.step(np.zeros(5))
     assert term and info["reward_terms"]["wall"] == -20.0 and not info["is_success"]
 

@@ -76,7 +76,9 @@ def place(env, gap=0.01, lat=0.01, yaw=0.1, closing=0.05, roll=0.0, pitch=0.0):
     vel = -closing * n
     c, s = np.cos(psi), np.sin(psi)
     q = [*centre, psi, c * vel[0] + s * vel[1], -s * vel[0] + c * vel[1], 0.0]
-    core.place_boat(0, q, [roll, pitch])
+    env.reset(seed=0, options={"q0": q})
+    if roll or pitch:  # mid-episode placement, with roll and pitch
+        core.place_boat(0, q, [roll, pitch])
     return core
 
 

@@ -94,9 +94,8 @@ def test_zero_thrust_boat_stays_still_in_calm_water():
 
 def test_full_surge_reaches_the_paper_models_speed():
     env = gym.make(ID, trajectory="circle", reset_noise_m=0.0)
-    env.reset(seed=0)
+    env.reset(seed=0, options={"q0": [-2.0, 0.0, 0.0, 0.0, 0.0, 0.0]})  # room along +x
     core = env.unwrapped.core
-    core.q[:3, 0] = [-2.0, 0.0, 0.0]  # room to accelerate along +x
     a4 = 0.3 * core.f_pos[1] / core.f_pos[3]  # thrusters 2 and 4 differ: equal forces, no yaw
     for _ in range(40):
         _, _, term, _, info = env.step(np.array([0.0, 0.3, 0.0, a4]))
@@ -239,7 +238,7 @@ def test_servo_kernel_equals_the_mechanism_rate_limit():
     expected = mechanism.rate_limit(l, 0.25 * (a[:, 4] + 1), 0.1)
     mid = np.zeros(500)
     got = l.copy()
-    servo_expansion(a, 4, got, mechanism.DEFAULT_EXPANSION_RATE_M_S * 0.1, mid)
+    servo_expansion(0.25 * (a[:, 4] + 1), got, mechanism.DEFAULT_EXPANSION_RATE_M_S * 0.1, mid)
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-15)
     np.testing.assert_allclose(mid, 0.5 * (l + expected), atol=1e-15)
 

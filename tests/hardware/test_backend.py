@@ -125,7 +125,7 @@ def test_garbage_bytes_are_survived(rig):
     for _ in range(10):
         twin.thruster_board.inject(rng.integers(0, 256, 64, dtype=np.uint8).tobytes())
         env.step(PUSH)  # no fault: garbage is dropped, the next frames get through
-    assert env.unwrapped.core.backend.thrusters.decoder.errors > 0
+    assert env.unwrapped.backend.thrusters.decoder.errors > 0
     assert twin.thruster_board.pulse_us != NEUTRAL
     env.close()
     assert wait_for(lambda: twin.thruster_board.pulse_us == NEUTRAL, 0.5)

@@ -36,7 +36,7 @@ def _trip_then_neutral(twin, env, fault, bound_s, steps=400):
         for _ in range(steps):
             env.step(PUSH)
     assert "neutral" in str(e.value)
-    t_trip = env.unwrapped.core.backend.supervisor.t_trip
+    t_trip = env.unwrapped.backend.supervisor.t_trip
     assert wait_for(lambda: board.pulse_us == NEUTRAL and not board.armed, bound_s + 1.0)
     dt = board.time_to_neutral(t_trip)
     assert dt is not None and dt < bound_s, f"neutral {dt:.3f} s after the trip, bound {bound_s}"

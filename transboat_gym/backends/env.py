@@ -1,75 +1,94 @@
-"""Driving a TransBoat env through a backend, without changing the env's task code.
+"""Driving a TransBoat env through a single-boat backend, without changing the env's task code.
 
-A task core (``envs.boats.BoatBatch``) advances its boats in ``apply()`` and puts them at their
-start in ``reset_boats()``. :func:`attach_backend` replaces those two, on one core instance, by
-:class:`BackendStep`, which decodes the action exactly as the core does (``envs.actions``),
-sends the :class:`~.base.Command` to the backend and writes what the backend observes into the
-core's state, so the task (observation, reward, termination, info) runs unchanged on it. The
-env does not know which backend it drives. The envs' own ``backend="hardware"`` option
-(``envs/base.py``) routes their core through :class:`BackendStep` the same way
-(``docs/design/hardware.md``); :func:`attach_backend` does it from outside, for any backend
-(``ReplayBackend`` included).
+A task core (``envs.boats.BoatBatch``) advances its boats through one
+:class:`~transboat_gym.envs.physics.BatchBackend`. :class:`SingleBoatBackend` is the one
+adapter from the hardware-facing :class:`~.base.Backend` (one boat: reset / apply / observe /
+close) to it: each step it sends the command the core decoded (``envs.actions``, the same decode
+as in simulation) as a :class:`~.base.Command` and writes the backend's
+:class:`~.base.Observation` into the core's state, so the task (observation, reward,
+termination, info) runs unchanged on it. The envs' ``backend="hardware"`` option
+(``envs/base.py``) passes the ``HardwareBackend`` so; :func:`attach_backend` does it from
+outside, for any backend (``ReplayBackend``, ``SimBackend`` included). Nothing is written over
+a method: the core is handed the adapter (``BoatBatch.use_backend``). See
+``docs/design/backends.md``.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 
-from ..envs.actions import check_action_batch, decode_actions
-from .base import Backend, Command
+from .base import Backend, Command, Observation
 
-__all__ = ["BackendEnv", "BackendStep", "attach_backend"]
+if TYPE_CHECKING:
+    from ..dynamics.waves import WaveField
+    from ..envs.boats import BoatBatch
+
+__all__ = ["BackendEnv", "SingleBoatBackend", "attach_backend"]
 
 
-class BackendStep:
-    """``apply`` / ``reset_boats`` of a single-boat core routed through ``backend``."""
+class SingleBoatBackend:
+    """A single-boat :class:`~.base.Backend` as the batch backend of a core with ``N = 1``.
 
-    def __init__(self, core: Any, backend: Backend) -> None:
-        if core.n != 1:
-            raise ValueError(f"a backend drives one boat; the core has num_envs = {core.n}")
-        if abs(backend.dt - core.dt) > 1e-12:
-            raise ValueError(f"backend dt {backend.dt} s differs from the env's dt {core.dt} s")
-        self.core, self.backend = core, backend
-        self._reset_boats = core.reset_boats  # the core's own, bound
-        names = core.action_names
-        self.expansion_col = names.index("expansion") if "expansion" in names else None
-        self.magnet_col = names.index("magnet") if "magnet" in names else None
+    Attributes:
+        boat: the wrapped backend (``HardwareBackend``, ``ReplayBackend``, ``SimBackend``).
+    """
 
-    def reset_boats(self, idx, rngs, q0, l0=None) -> None:
-        core = self.core
-        self._reset_boats(idx, rngs, q0, l0)  # the same draws as the simulated env
-        obs = self.backend.reset(np.asarray(q0[0], dtype=np.float64), float(core.l[0]))
-        self._write(obs)
-
-    def apply(self, action, rngs, skip=None, tau_ext=None) -> None:
-        core = self.core
-        a = check_action_batch(action, 1, core.n_act)
-        core.prev_action, core.action = core.action, core.prev_action
-        if decode_actions(a, core.f_pos, core.f_neg, core.action, core.f, core.t, core.steps,
-                          core.dt):  # fmt: skip
-            core.action, core.prev_action = core.prev_action, core.action
-            core.t -= core.dt
-            core.steps -= 1
-            bad = np.argwhere(~np.isfinite(a))[0]
+    def __init__(self, boat: Backend) -> None:
+        if not isinstance(boat, Backend):
             raise ValueError(
-                f"action must be finite, got {a[tuple(bad)]} at index {tuple(int(i) for i in bad)}"
+                "backend must implement transboat_gym.backends.Backend (reset, apply, observe, "
+                f"close, dt), got {type(boat).__name__}"
             )
-        col = self.expansion_col
-        l_cmd = core.form.l_m if col is None else 0.25 * (float(core.action[0, col]) + 1.0)
-        magnet = self.magnet_col is not None and bool(core.action[0, self.magnet_col] > 0)
-        self.backend.apply(Command(core.f[:, 0].copy(), l_cmd, magnet))
-        self._write(self.backend.observe())
+        self.boat = boat
 
-    def _write(self, obs) -> None:
-        core = self.core
-        core.q[:, 0] = obs.q
-        if core.meas is not core.q:
-            core.meas[:, 0] = obs.q
-        core.l[0] = obs.expansion_m
-        core.f[:, 0] = obs.thrust_n
+    def attach(self, boats: BoatBatch) -> None:
+        if boats.n != 1:
+            raise ValueError(f"a backend drives one boat; the core has num_envs = {boats.n}")
+        if abs(self.boat.dt - boats.dt) > 1e-12:
+            raise ValueError(f"backend dt {self.boat.dt} s differs from the env's dt {boats.dt} s")
+
+    def reset(self, boats: BoatBatch, idx: np.ndarray, rngs: list[np.random.Generator]) -> None:
+        """Simulation puts the boat at the start; the real boat reports where it is."""
+        self._write(boats, self.boat.reset(boats.q[:, 0].copy(), float(boats.l[0])))
+
+    def step(
+        self,
+        boats: BoatBatch,
+        rngs: list[np.random.Generator],
+        skip: np.ndarray | None,
+        tau_ext: np.ndarray | None,
+    ) -> None:
+        """The command to the boat, then its observation into the core (``tau_ext``, the
+        task's simulated force, has no real counterpart and is not sent)."""
+        command = Command(boats.f[:, 0].copy(), float(boats.l_cmd[0]), bool(boats.magnet[0]))
+        self.boat.apply(command)
+        self._write(boats, self.boat.observe())
+
+    def place(self, boats: BoatBatch, idx: np.ndarray, attitude: bool) -> None:
+        raise ValueError(
+            f"{type(self.boat).__name__} cannot move its boat: place() and the reset option "
+            "q0 are the simulator's"
+        )
+
+    def params_changed(self, boats: BoatBatch) -> None:
+        pass  # the real boat's dynamics are its own
+
+    def wave_field(self) -> WaveField | None:
+        return None
+
+    def close(self) -> None:
+        self.boat.close()
+
+    @staticmethod
+    def _write(boats: BoatBatch, obs: Observation) -> None:
+        boats.q[:, 0] = obs.q
+        if boats.meas is not boats.q:
+            boats.meas[:, 0] = obs.q
+        boats.l[0] = obs.expansion_m
+        boats.f[:, 0] = obs.thrust_n
 
 
 class BackendEnv(gym.Wrapper):
@@ -87,12 +106,10 @@ class BackendEnv(gym.Wrapper):
 
 
 def attach_backend(env: gym.Env, backend: Backend) -> BackendEnv:
-    """Route a single TransBoat env's physics through ``backend``; returns the wrapped env."""
-    core = getattr(env.unwrapped, "core", None)
-    if core is None or not hasattr(core, "reset_boats"):
+    """Drive a single TransBoat env's boat through ``backend`` (the core is handed a
+    :class:`SingleBoatBackend`); returns the env wrapped to close the backend with it."""
+    core: Any = getattr(env.unwrapped, "core", None)
+    if core is None or not hasattr(core, "use_backend"):
         raise ValueError(f"{env!r} is not a TransBoat env (no task core)")
-    step = BackendStep(core, backend)
-    core.reset_boats = step.reset_boats
-    core.apply = step.apply
-    core.backend = backend
+    core.use_backend(SingleBoatBackend(backend))
     return BackendEnv(env, backend)

@@ -1,10 +1,13 @@
-"""The simulated boat behind the backend interface: the paper's model, the propulsion map and the
-expansion servo, with no hidden physics of its own.
+"""The simulated boat behind the single-boat backend interface: the envs' own boat, stepped by
+the envs' own code, with the boards' units in front of it.
 
-Each step the commanded forces go through the boards' units and back (force -> pulse width ->
-force, :mod:`transboat_gym.dynamics.propulsion`), so the simulation sees what the real ESCs
-would: the deadband and the saturation plateaus. :meth:`SimBackend.apply_pulses` takes pulse
-widths directly, which is how the digital twin drives it from the emulated boards' outputs.
+:class:`SimBackend` holds a one-boat ``envs.boats.BoatBatch`` (free form, the paper model in its
+fast kernel) and advances it with ``BoatBatch.advance``: the same servo model
+(``envs.actions.servo_expansion``) and the same physics as every simulated env. Each step the
+commanded forces go through the boards' units and back (force -> pulse width -> force,
+:mod:`transboat_gym.dynamics.propulsion`), so the simulation sees what the real ESCs would: the
+deadband and the saturation plateaus. :meth:`SimBackend.apply_pulses` takes pulse widths
+directly, which is how the digital twin drives it from the emulated boards' outputs.
 """
 
 from __future__ import annotations
@@ -13,8 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from ..dynamics import api, mechanism, propulsion
+from ..dynamics import mechanism, propulsion
 from ..dynamics.params import PAPER_PARAMS, TransBoatParams
+from ..envs.boats import BoatBatch
 from .base import Command, Observation
 
 __all__ = ["SimBackend"]
@@ -27,6 +31,10 @@ class SimBackend:
         dt: control step [s].
         params: the model's parameters (Table II by default).
         servo_rate_m_s: the expansion servo's rate [m/s].
+
+    Attributes:
+        boats: the one-boat ``BoatBatch`` it steps (its state: ``q (6, 1)``, ``l``, ``f``, ``t``).
+        magnet: the last command's magnet.
     """
 
     def __init__(
@@ -39,23 +47,44 @@ class SimBackend:
             raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
         self.dt = float(dt)
         self.params = params
-        self.servo_rate = float(servo_rate_m_s)
+        self.boats = BoatBatch(
+            1, form="free", dt=self.dt, params=params, servo_rate_m_s=servo_rate_m_s
+        )
         self._map = propulsion.PropulsionMap.default()
-        self.q = np.zeros(6)
-        self.l = 0.0
-        self.l_cmd = 0.0
-        self.t = 0.0
-        self.f = np.zeros(4)
+        self._idx = np.zeros(1, dtype=np.int64)
+        self._rngs = [np.random.default_rng(0)]  # the kernel draws nothing
         self.magnet = False
+
+    @property
+    def q(self) -> np.ndarray:
+        """``(6,)`` the state [m, m, rad, m/s, m/s, rad/s] (a view of the batch's)."""
+        return self.boats.q[:, 0]
+
+    @property
+    def l(self) -> float:  # noqa: E743 (the paper's symbol for the expansion)
+        """The expansion [m]."""
+        return float(self.boats.l[0])
+
+    @property
+    def l_cmd(self) -> float:
+        """The expansion set-point [m]."""
+        return float(self.boats.l_cmd[0])
+
+    @property
+    def t(self) -> float:
+        """Time since :meth:`reset` [s]."""
+        return float(self.boats.t[0])
+
+    @property
+    def f(self) -> np.ndarray:
+        """``(4,)`` the applied forces [N]."""
+        return self.boats.f[:, 0].copy()
 
     def reset(self, q0: Any, expansion_m: float) -> Observation:
         q0 = np.asarray(q0, dtype=np.float64)
         if q0.shape != (6,) or not np.isfinite(q0).all():
             raise ValueError(f"q0 must be 6 finite numbers [x, y, psi, u, v, r], got {q0!r}")
-        self.q = q0.copy()
-        self.l = self.l_cmd = float(expansion_m)
-        self.t = 0.0
-        self.f = np.zeros(4)
+        self.boats.reset_boats(self._idx, self._rngs, q0[None], np.array([float(expansion_m)]))
         return self.observe()
 
     def apply(self, command: Command) -> None:
@@ -65,16 +94,14 @@ class SimBackend:
         self.apply_pulses(pulse, command.expansion_m, command.magnet)
 
     def apply_pulses(self, pulse_us: Any, expansion_m: float, magnet: bool = False) -> None:
-        """Step the boat by ``dt`` under thruster pulse widths ``pulse_us (4,)`` [us]."""
+        """Step the boat by ``dt`` under thruster pulse widths ``pulse_us (4,)`` [us] and the
+        expansion set-point ``expansion_m`` [m] (the servo follows it at its rate)."""
         pulse = np.clip(np.asarray(pulse_us, dtype=np.float64), *self.pulse_limits_us)
-        self.f = self._map.command_to_force(propulsion.pulse_us_to_command(pulse))
-        self.l_cmd = float(expansion_m)
+        boats = self.boats
+        boats.f[:, 0] = self._map.command_to_force(propulsion.pulse_us_to_command(pulse))
+        boats.l_cmd[0] = float(expansion_m)
         self.magnet = bool(magnet)
-        l_new = float(mechanism.rate_limit(self.l, self.l_cmd, self.dt, self.servo_rate))
-        l_mid = 0.5 * (self.l + l_new)  # the servo moves during the step: its mean expansion
-        self.q = api.step(self.q, self.f, l_mid, self.dt, self.params)
-        self.l = l_new
-        self.t += self.dt
+        boats.advance(self._rngs)
 
     @property
     def pulse_limits_us(self) -> tuple[float, float]:
@@ -86,7 +113,7 @@ class SimBackend:
         )
 
     def observe(self) -> Observation:
-        return Observation(self.q.copy(), self.l, self.f.copy(), self.t)
+        return Observation(self.q.copy(), self.l, self.f, self.t)
 
     def close(self) -> None:
         pass

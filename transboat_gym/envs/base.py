@@ -2,11 +2,19 @@
 batched task core.
 
 A task core (e.g. ``TrackingCore``) is a :class:`~.boats.BoatBatch` that adds its task and
-exposes: ``spaces()``, ``reset_envs(idx, rngs)``, ``step(action, rngs, skip)``, the arrays
+exposes: ``spaces()``, ``reset_envs(idx, rngs, q0=None, l0=None)``, ``step(action, rngs, skip)``,
+the arrays
 ``obs (N, O)``, ``reward (N,)``, ``terminated (N,)``, ``info(i)``, ``infos()`` and
 ``scene(i, text)`` for rendering. :class:`CoreEnv` runs it with ``N = 1`` and
 :class:`CoreVectorEnv` with ``N = num_envs``; env ``i`` of ``reset(seed=s)`` draws from the same
 generator as a single env reset with ``seed=s + i``, so the two agree step for step.
+
+Reset options (both envs): ``q0``, the boat's start state ``[x, y, psi, u, v, r]`` [m, m, rad,
+m/s, m/s, rad/s] (``(6,)``, or ``(num_envs, 6)`` on the vector env), and ``expansion_m``, its
+expansion [m] (a number, or ``(num_envs,)``; the free form's, or the fixed form's own value).
+They place the boats exactly, after the episode's own draws (made all the same, so every other
+draw of the episode is as without them), and the task's outputs (observation, info) are those
+of that start. They apply to this reset only (autoresets draw as usual).
 """
 
 from __future__ import annotations
@@ -20,6 +28,9 @@ from gymnasium.vector.utils import batch_space
 
 from .._validate import reject_unknown
 from .options import parse_positive
+
+#: The options ``reset(options=...)`` takes.
+RESET_OPTIONS = ("q0", "expansion_m")
 
 __all__ = ["CoreEnv", "CoreVectorEnv"]
 
@@ -66,6 +77,47 @@ def _split_backend(kwargs: dict[str, Any]) -> tuple[dict[str, Any], Any]:
     return {**cfg.env, **kwargs}, cfg
 
 
+def _start_options(
+    options: dict[str, Any] | None, core: Any
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The reset options ``q0`` and ``expansion_m`` as ``(N, 6)`` and ``(N,)`` arrays (``None``
+    where not given), checked; an unknown option raises listing the valid ones."""
+    if not options:
+        return None, None
+    reject_unknown(options, RESET_OPTIONS, "reset option")
+    n = core.n
+    q0 = l0 = None
+    if options.get("q0") is not None:
+        try:
+            q0 = np.array(options["q0"], dtype=np.float64)
+        except (TypeError, ValueError):
+            q0 = np.full(1, np.nan)
+        if q0.shape == (6,) and n == 1:
+            q0 = q0.reshape(1, 6)
+        want = "(6,)" if n == 1 else f"({n}, 6)"
+        if q0.shape != (n, 6) or not np.isfinite(q0).all():
+            raise ValueError(
+                f"reset option q0 must be {want} finite numbers [x, y, psi, u, v, r] in "
+                f"[m, m, rad, m/s, m/s, rad/s], got {options['q0']!r}"
+            )
+    if options.get("expansion_m") is not None:
+        try:
+            l0 = np.array(np.broadcast_to(options["expansion_m"], (n,)), dtype=np.float64)
+        except (TypeError, ValueError):
+            l0 = np.full(n, np.nan)
+        lo, hi = core.params.l_min_m, core.params.l_max_m
+        fixed = not core.form.free
+        if not (np.isfinite(l0).all() and (l0 >= lo).all() and (l0 <= hi).all()) or (
+            fixed and (l0 != core.form.l_m).any()
+        ):
+            allowed = f"{core.form.l_m} m (the form's)" if fixed else f"in [{lo}, {hi}] m"
+            raise ValueError(
+                f"reset option expansion_m must be {allowed}"
+                f"{'' if n == 1 else f', a number or ({n},)'}, got {options['expansion_m']!r}"
+            )
+    return q0, l0
+
+
 class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
     """A single env over a task core with ``N = 1``. Subclasses set ``core_class`` and
     ``options`` (the keyword names the core takes).
@@ -73,7 +125,11 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
     ``backend="sim"`` (default) steps the batched model; ``backend="hardware",
     config="boat.yaml"`` drives the real boat (or its digital twin) through
     :class:`~transboat_gym.backends.hardware.HardwareBackend`: the task (observation, reward,
-    termination, info) runs unchanged on what the backend measures (``docs/design/hardware.md``).
+    termination, info) runs unchanged on what the backend measures (``docs/design/hardware.md``);
+    :attr:`backend` is then that ``HardwareBackend`` (``None`` in simulation).
+
+    ``reset(seed=..., options={"q0": [x, y, psi, u, v, r], "expansion_m": l})`` starts the
+    episode at that state (see the module docstring; on hardware the boat stays where it is).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -91,25 +147,21 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
         self._rngs: list[np.random.Generator] = []
         self.backend: Any = None
         if hw_config is not None:
-            from ..backends.env import BackendStep
+            from ..backends.env import SingleBoatBackend
             from ..backends.hardware.backend import HardwareBackend
 
             self.backend = HardwareBackend(hw_config, dt=float(self.core.dt))
             try:
-                route = BackendStep(self.core, self.backend)
+                self.core.use_backend(SingleBoatBackend(self.backend))
             except BaseException:
                 self.backend.close()
                 raise
-            self.core.reset_boats = route.reset_boats
-            self.core.apply = route.apply
-            self.core.backend = self.backend
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        q0, l0 = _start_options(options, self.core)
         super().reset(seed=seed)
-        if options:
-            reject_unknown(options, (), "reset option")
         self._rngs = [self.np_random]
-        self.core.reset_envs(np.zeros(1, dtype=np.int64), self._rngs)
+        self.core.reset_envs(np.zeros(1, dtype=np.int64), self._rngs, q0, l0)
         return self.core.obs[0].astype(np.float32), self.core.info(0)
 
     def step(self, action: Any):
@@ -143,8 +195,7 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-        if self.backend is not None:  # neutral thrust, disarm, release the links
-            self.backend.close()
+        self.core.backend.close()  # on hardware: neutral thrust, disarm, release the links
 
 
 class CoreVectorEnv(gym.vector.VectorEnv):
@@ -154,6 +205,9 @@ class CoreVectorEnv(gym.vector.VectorEnv):
     and ``autoreset_mode``: ``"next_step"`` (Gymnasium's default) or ``"same_step"``, where the
     final observation of an env that finished is in ``info["final_obs"]`` (rows) with its
     indices in ``info["final_index"]``.
+
+    ``reset(seed=..., options={"q0": (num_envs, 6), "expansion_m": l or (num_envs,)})`` starts
+    every env at those states (see the module docstring).
     """
 
     metadata: ClassVar[dict[str, Any]] = {
@@ -204,8 +258,7 @@ class CoreVectorEnv(gym.vector.VectorEnv):
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ):
-        if options:
-            reject_unknown(options, (), "reset option")
+        q0, l0 = _start_options(options, self.core)
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):
@@ -218,7 +271,7 @@ class CoreVectorEnv(gym.vector.VectorEnv):
                 )
         if seed is not None or not self._rngs:
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
-        self.core.reset_envs(self._all, self._rngs)
+        self.core.reset_envs(self._all, self._rngs, q0, l0)
         self._done[:] = False
         return self.core.obs.astype(np.float32), self.core.infos()
 

@@ -1,12 +1,20 @@
 """The physics half shared by every TransBoat env: ``N`` boats, their form, thrusters and sea.
 
-:class:`BoatBatch` owns the boats' state in structure-of-arrays layout, decodes the normalised
-actions (``envs.actions``), follows the expansion command at the servo's rate, and advances the
-boats one control step:
+:class:`BoatBatch` owns the boats' state in structure-of-arrays layout (``q (6, N)``, the
+expansion, the forces, roll and pitch, the measurement, the clock) and holds one backend
+(:class:`~.physics.BatchBackend`) that advances it:
 
-* the paper model in calm water (the default) runs in the fast kernel, in place;
-* anything else (``fidelity="realistic"``, a sea state) goes through the composed plant of
-  ``dynamics.plant`` (drag, thrust lag, waves with roll and pitch, sensor).
+* the paper model in calm water (the default) runs in the fast kernel, in place
+  (:class:`~.physics.KernelBackend`);
+* anything else (``fidelity="realistic"``, a sea state, ``attitude=True``) goes through the
+  composed plant of ``dynamics.plant`` (drag, thrust lag, waves with roll and pitch, sensor;
+  :class:`~.physics.PlantBackend`);
+* the real boat, a recorded run or the digital twin through ``backends.env.SingleBoatBackend``
+  (:meth:`BoatBatch.use_backend`).
+
+A step (:meth:`BoatBatch.apply`): the action is checked and decoded into the command
+(``envs.actions``), the backend advances the boats, then the clock advances. A task edits the
+state only through the batch's arrays (its kernels write ``q`` in place) or :meth:`place`.
 
 Every random draw of env ``i`` comes from env ``i``'s own generator, in the same order whatever
 the number of envs, so a vector env equals its single envs step for step.
@@ -19,22 +27,20 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from ..dynamics import kernels, mechanism, propulsion, sensors
+from ..dynamics import kernels, mechanism, propulsion
 from ..dynamics import plant as plant_mod
 from ..dynamics import waves as waves_mod
 from ..dynamics.attitude import AttitudeParams
 from ..dynamics.params import HYDRO_NAMES, TransBoatParams, load_params
 from ..render.scene import BoatView
-from .actions import check_action_batch, decode_actions, servo_expansion
+from .actions import check_action_batch, decode_actions, non_finite_error, tick
 from .options import Fidelity, parse_fidelity, parse_form, parse_positive
+from .physics import FIELD_ARRAYS, BatchBackend, KernelBackend, PlantBackend
 
 __all__ = ["SEA_STATES", "BoatBatch", "parse_sea_state"]
 
 #: Named sea states; a ``RegularWave`` or ``JonswapSea`` object is accepted too.
 SEA_STATES = ("calm", "turbulent")
-_ZERO2 = np.zeros((2, 1))
-_ZERO3 = np.zeros((3, 1))
-_FIELD_ARRAYS = ("amplitude_m", "omega_rad_s", "wavenumber_rad_m", "direction_rad", "phase_rad")
 
 
 def parse_sea_state(spec: Any) -> waves_mod.RegularWave | waves_mod.JonswapSea | None:
@@ -54,7 +60,15 @@ class BoatBatch:
 
     ``extra_actions`` names task actions after the thrusters (and after the expansion command in
     the free form), e.g. ``("magnet",)``; ``attitude=True`` simulates roll and pitch even in
-    calm water with the paper model (they are always on with waves or ``fidelity="realistic"``).
+    calm water with the paper model (they are always on with waves or ``fidelity="realistic"``);
+    ``servo_rate_m_s`` is the expansion servos' rate [m/s].
+
+    State (owned here, written by the backend and the task's kernels in place): ``q (6, N)``
+    [m, m, rad, m/s, m/s, rad/s], ``l (N,)`` [m], ``f (4, N)`` [N] (the commanded forces; on
+    hardware those applied), ``attitude (N, 2)`` roll, pitch [rad], ``meas (6, N)`` what the
+    agent sees (``q`` itself unless a sensor is on), ``t (N,)`` [s], ``steps (N,)``, the clipped
+    ``action`` and ``prev_action (N, n_act)``. The step's command: ``f``, ``l_cmd (N,)`` [m] (the
+    expansion set-point; the fixed form's ``l``), ``magnet (N,)``.
     """
 
     def __init__(
@@ -69,6 +83,7 @@ class BoatBatch:
         randomize: float = 0.0,
         extra_actions: tuple[str, ...] = (),
         attitude: bool = False,
+        servo_rate_m_s: float = mechanism.DEFAULT_EXPANSION_RATE_M_S,
     ) -> None:
         self.n = parse_positive(num_envs, "num_envs", "envs", integer=True)
         self.form = parse_form(form)
@@ -103,10 +118,15 @@ class BoatBatch:
         self.t = np.zeros(n)
         self.steps = np.zeros(n, dtype=np.int64)
         self.f = np.zeros((4, n))
+        self.l_cmd = np.full(n, self.form.l_m)
+        self.magnet = np.zeros(n, dtype=np.bool_)
         self.action = np.zeros((n, self.n_act))
         self.prev_action = np.zeros((n, self.n_act))
-        self._l_mid = np.zeros(n)
-        self._servo_step = mechanism.DEFAULT_EXPANSION_RATE_M_S * self.dt
+        names = self.action_names
+        self._exp_col = names.index("expansion") if "expansion" in names else -1
+        self._mag_col = names.index("magnet") if "magnet" in names else -1
+        self.l_mid = np.zeros(n)  # the servos' mean expansion over the step (free form)
+        self.servo_step_m = parse_positive(servo_rate_m_s, "servo_rate_m_s", "m/s") * self.dt
 
         self.plant: plant_mod.PlantConfig | None = None
         if self.fidelity is Fidelity.REALISTIC:
@@ -117,11 +137,23 @@ class BoatBatch:
             )
         elif attitude:  # roll and pitch wanted in calm water too (heel from the thrusters)
             self.plant = plant_mod.PlantConfig(params=self.params, attitude=AttitudeParams())
-        # The sensor runs here, per env, so that its draws come from each env's own generator.
         self.sensor = None if self.plant is None else self.plant.sensor
-        self._plant_core = None if self.plant is None else self.plant.replace(sensor=None)
-        self._pstate: plant_mod.PlantState | None = None
-        self._sensor_state: sensors.SensorState | None = None
+        self.backend: BatchBackend
+        self.use_backend(KernelBackend() if self.plant is None else PlantBackend(self.plant))
+
+    def use_backend(self, backend: BatchBackend) -> None:
+        """Advance the boats with ``backend`` from now on (the simulated one of the options is
+        the default; ``backends.attach_backend`` and ``backend="hardware"`` pass the real
+        boat's). Raises ``ValueError`` where the backend cannot drive these boats."""
+        if not isinstance(backend, BatchBackend):
+            raise ValueError(
+                "backend must implement envs.physics.BatchBackend (attach, reset, step, place, "
+                f"params_changed, wave_field, close), got {type(backend).__name__}; wrap a "
+                "single-boat backends.Backend in backends.env.SingleBoatBackend"
+            )
+        backend.attach(self)
+        self.backend = backend
+        self.meas = self.q
 
     # ------------------------------------------------------------------ spaces
     def spaces(self) -> tuple[spaces.Box, spaces.Box]:
@@ -149,7 +181,8 @@ class BoatBatch:
     ) -> None:
         """Put boats ``idx`` at ``q0 (len(idx), 6)`` at rest, drawing from their generators.
 
-        Draw order per boat: parameter factors (with ``randomize``), then its wave realisation.
+        Draw order per boat: parameter factors (with ``randomize``), then the backend's (its
+        wave realisation).
         """
         if l0 is None:
             l0 = np.full(len(idx), self.form.l_m)
@@ -159,56 +192,37 @@ class BoatBatch:
             if self.randomize > 0:
                 boat = self.params.randomize(rng, 1, self.randomize)
                 self.coef[i] = kernels.coefficients(boat)[0][0]
+        self.l_cmd[idx] = self.l[idx]
+        self.magnet[idx] = False
         self.t[idx] = 0.0
         self.steps[idx] = 0
         self.f[:, idx] = 0.0
         self.action[idx] = 0.0
         self.prev_action[idx] = 0.0
         self.attitude[idx] = 0.0
-        if self.plant is not None:
-            self._reset_plant(idx, rngs)
+        self.backend.reset(self, np.asarray(idx, dtype=np.int64), rngs)
 
-    def _reset_plant(self, idx: np.ndarray, rngs: list[np.random.Generator]) -> None:
-        cfg = self._plant_core
-        assert cfg is not None
-        if self._pstate is None:  # no draws here: waves and noise come from the envs' generators
-            self._pstate = plant_mod.plant_reset(cfg.replace(sea=None), rngs[0], self.q.T, self.l)
-            if self.sensor is not None:
-                self._sensor_state = sensors.sensor_reset(self.sensor, self.q.T)
-        state = self._pstate
-        waves = state.waves
-        if cfg.sea is not None:
-            rows = {i: waves_mod.realise(cfg.sea, rng) for i, rng in zip(idx, rngs, strict=True)}
-            arrays = {}
-            for name in _FIELD_ARRAYS:
-                first = getattr(next(iter(rows.values())), name)
-                arr = (
-                    np.zeros((self.n, first.shape[-1]))
-                    if waves is None
-                    else np.array(getattr(waves, name))
-                )
-                for i, field in rows.items():
-                    arr[i] = getattr(field, name)
-                arrays[name] = arr
-            waves = waves_mod.WaveField(**arrays, depth_m=cfg.sea.depth_m)
-        thrust = np.array(state.thrust)
-        thrust[idx] = 0.0
-        att = np.array(state.attitude)
-        att[idx] = 0.0
-        self._pstate = plant_mod.PlantState(
-            self.q.T.copy(), self.t.copy(), thrust, att, waves, None
-        )
-        if self.sensor is not None:
-            q = self.q.T
-            if self.meas is not self.q:
-                self.meas[:, idx] = self.q[:, idx]  # a fresh sensor reports the start exactly
-            s = self._sensor_state
-            buf, last = np.array(s.buffer), np.array(s.last)
-            buf[idx] = q[idx, None, :]
-            last[idx] = q[idx]
-            self._sensor_state = s._replace(buffer=buf, last=last)
-        if self.randomize > 0:
-            self._plant_core = cfg.replace(params=self.boat_params())
+    def place(self, idx: Any, q: Any, attitude: Any = None) -> None:
+        """Put boats ``idx`` at the states ``q (len(idx), 6)`` [m, m, rad, m/s, m/s, rad/s] (and,
+        if given, roll and pitch ``(len(idx), 2)`` [rad], at rest) directly; the backend carries
+        on from there and the measurement reports it (a sensor's history is not rewritten). The
+        task's outputs are the caller's to recompute. Raises ``ValueError`` on a bad state and
+        where the backend cannot move its boat (the real one)."""
+        idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
+        q = np.asarray(q, dtype=np.float64).reshape(len(idx), -1)
+        if q.shape[1] != 6 or not np.isfinite(q).all():
+            raise ValueError(f"q must be 6 finite numbers [x, y, psi, u, v, r] per boat, got {q!r}")
+        self.q[:, idx] = q.T
+        if self.meas is not self.q:
+            self.meas[:, idx] = q.T
+        if attitude is not None:
+            self.attitude[idx] = np.asarray(attitude, dtype=np.float64).reshape(len(idx), 2)
+        self.backend.place(self, idx, attitude is not None)
+
+    def params_changed(self) -> None:
+        """``coef`` (the per-boat Eq. (18) coefficients) was changed in place (a block carried
+        or let go): the backend uses the new ones from the next step."""
+        self.backend.params_changed(self)
 
     # ------------------------------------------------------------------ step
     def apply(
@@ -218,61 +232,34 @@ class BoatBatch:
         skip: np.ndarray | None = None,
         tau_ext: np.ndarray | None = None,
     ) -> None:
-        """Decode ``action (N, n_act)``, move the servos and advance every boat by ``dt``.
+        """Decode ``action (N, n_act)`` into the command and advance every boat by ``dt``.
 
         ``skip (N,)`` marks envs about to be reset (next-step autoreset): they are stepped too
         (their result is then overwritten) but draw nothing from their generators.
         ``tau_ext (3, N)`` is a body-frame force [N, N, N m] the task adds over the step (a
-        magnet, a contact, a towed block), held constant over it.
+        magnet, a contact, a towed block), held constant over it. A non-finite action raises
+        ``ValueError`` before anything changes.
         """
         a = check_action_batch(action, self.n, self.n_act)
-        self.prev_action, self.action = self.action, self.prev_action
         if decode_actions(
-            a, self.f_pos, self.f_neg, self.action, self.f, self.t, self.steps, self.dt
-        ):
-            self.action, self.prev_action = self.prev_action, self.action
-            self.t -= self.dt  # the failed step leaves the envs as they were
-            self.steps -= 1
-            bad = np.argwhere(~np.isfinite(a))[0]
-            raise ValueError(
-                f"action must be finite, got {a[tuple(bad)]} at index {tuple(int(i) for i in bad)}"
-            )
-        l_step = self.l
-        if self.form.free:  # the servo moves during the step: the physics sees its mean expansion
-            l_step = self._l_mid
-            servo_expansion(self.action, 4, self.l, self._servo_step, l_step)
-        if self.plant is None:
-            if tau_ext is None:
-                kernels.paper_step_soa(self.q, self.f, l_step, self.dt, self.coef, self.L0, self.q)
-            else:
-                kernels.plant_step_soa(
-                    self.q, self.f, l_step, self.dt, self.coef, self.L0,
-                    np.ascontiguousarray(tau_ext, dtype=np.float64), _ZERO2, _ZERO3, self.q,
-                )  # fmt: skip
-            return
-        self._step_plant(l_step, rngs, skip, tau_ext)
+            a, self.f_pos, self.f_neg, self._exp_col, self._mag_col, self.prev_action, self.f,
+            self.l_cmd, self.magnet,
+        ):  # fmt: skip
+            raise non_finite_error(a)
+        self.prev_action, self.action = self.action, self.prev_action
+        self.backend.step(self, rngs, skip, tau_ext)
+        tick(self.t, self.steps, self.dt)
 
-    def _step_plant(
+    def advance(
         self,
-        l_step: np.ndarray,
         rngs: list[np.random.Generator],
-        skip: np.ndarray | None,
-        tau_ext: np.ndarray | None,
+        skip: np.ndarray | None = None,
+        tau_ext: np.ndarray | None = None,
     ) -> None:
-        cfg = self._plant_core
-        assert cfg is not None and self._pstate is not None
-        extra = {} if tau_ext is None else {"tau_ext": np.asarray(tau_ext).T}
-        state, meas = plant_mod.plant_step(
-            cfg, self._pstate, self.f.T, l_step, self.dt, rngs[0], **extra
-        )
-        self._pstate = state
-        self.q[:] = state.q.T
-        self.attitude[:] = meas.attitude
-        if self.sensor is not None:  # per-env noise streams: env i's draws come from rngs[i]
-            self._sensor_state, y = _measure_per_env(
-                self.sensor, self._sensor_state, state.q, rngs, skip
-            )
-            self.meas = np.ascontiguousarray(y.T)
+        """Advance every boat by ``dt`` under the command already in ``f`` [N] and ``l_cmd``
+        [m] (:meth:`apply` without the decoding: ``backends.SimBackend`` drives it so)."""
+        self.backend.step(self, rngs, skip, tau_ext)
+        tick(self.t, self.steps, self.dt)
 
     # ------------------------------------------------------------------ info
     def boat_view(self, i: int) -> BoatView:
@@ -288,11 +275,11 @@ class BoatBatch:
 
     def wave_elevation_fn(self, i: int) -> Any:
         """``f(x, y) -> eta`` [m] of env ``i``'s sea now (for the renderer), or ``None`` if calm."""
-        waves = None if self._pstate is None else self._pstate.waves
+        waves = self.backend.wave_field()
         if waves is None:
             return None
         field = waves_mod.WaveField(
-            **{name: getattr(waves, name)[i] for name in _FIELD_ARRAYS}, depth_m=waves.depth_m
+            **{name: getattr(waves, name)[i] for name in FIELD_ARRAYS}, depth_m=waves.depth_m
         )
         t = float(self.t[i])
         return lambda x, y: waves_mod.wave_elevation(field, t, x, y)
@@ -316,18 +303,3 @@ class BoatBatch:
             "roll_rad": self.attitude[:, 0].copy(),
             "pitch_rad": self.attitude[:, 1].copy(),
         }
-
-
-def _measure_per_env(sensor, sstate, q, rngs, skip):
-    """``sensors.sensor_measure`` with env ``i``'s draws taken from ``rngs[i]`` (the same draws, in
-    the same order, as a single env's sensor). Envs in ``skip`` draw nothing: they are reset next,
-    which overwrites their sensor rows."""
-    n = len(rngs)
-    normals = np.zeros((n, 6))
-    uniforms = np.ones(n)
-    for i, rng in enumerate(rngs):
-        if skip is None or not skip[i]:
-            normals[i] = rng.standard_normal(6)
-            uniforms[i] = rng.random()
-    new, y, _ = sensors.sensor_measure(sensor, sstate, q, None, draws=(normals, uniforms))
-    return new, y

@@ -143,19 +143,27 @@ class BridgeCore(BoatBatch):
         self.obs_high = task.OBS_HIGH.astype(np.float64)
 
     # ------------------------------------------------------------------ reset and step
-    def reset_envs(self, idx: np.ndarray, rngs: list[np.random.Generator]) -> None:
+    def reset_envs(
+        self,
+        idx: np.ndarray,
+        rngs: list[np.random.Generator],
+        q0: np.ndarray | None = None,
+        l0: np.ndarray | None = None,
+    ) -> None:
         """Reset envs ``idx``, each drawing from its own generator (same draws as a single env).
 
         Draw order per env: its start noise (x, y, psi), then the boat's own draws
         (:meth:`BoatBatch.reset_boats`). The first block waits at the pickup point, at rest.
+        ``q0 (len(idx), 6)`` and ``l0 (len(idx),)``, if given, put the boats there instead of
+        the drawn start (drawn all the same).
         """
         d = self.design
         start = np.array([d.start_x_m, d.start_y_m, d.start_heading_rad])
         scale = np.array([d.start_noise_m, d.start_noise_m, d.start_noise_rad])
-        q0 = np.zeros((len(idx), 6))
+        drawn = np.zeros((len(idx), 6))
         for j, (_, rng) in enumerate(zip(idx, rngs, strict=True)):
-            q0[j, :3] = start + rng.uniform(-1.0, 1.0, 3) * scale
-        self.reset_boats(idx, rngs, q0)
+            drawn[j, :3] = start + rng.uniform(-1.0, 1.0, 3) * scale
+        self.reset_boats(idx, rngs, drawn if q0 is None else q0, l0)
         idx = np.asarray(idx, dtype=np.int64)
         if self.randomize > 0:  # reset_boats drew new coefficients into coef[idx]
             self._coef_base[idx] = self.coef[idx]
@@ -165,7 +173,7 @@ class BridgeCore(BoatBatch):
             self._P, self._D, self.energy, self._d_last, self._key_last, self.terms,
             self.reward, self.terminated, self.success,
         )  # fmt: skip
-        self._sync_plant()
+        self.params_changed()
         self._observe()
 
     def step(
@@ -190,20 +198,10 @@ class BridgeCore(BoatBatch):
             self._P, self._D, self._w, self.dt, self.energy, self._d_last, self._key_last,
             self.terms, self.reward, self.terminated, self.success,
         )  # fmt: skip
-        if flags & 1 and self._pstate is not None:
-            # a hold or a capture moved the true state: the plant carries on from it
-            self._pstate = self._pstate._replace(q=self.q.T.copy())
-        if flags & 2:
-            self._sync_plant()
+        # flags & 1: a hold or a capture moved q in place, which every backend steps on from
+        if flags & 2:  # a block carried or let go: the boats' coefficients changed
+            self.params_changed()
         self._observe()
-
-    def _sync_plant(self) -> None:
-        """The composed plant takes its parameters as an object: hand it the per-env ones."""
-        if self._plant_core is not None:
-            params = self.params.replace(
-                **{k: self.coef[:, j, :].copy() for j, k in enumerate(HYDRO_NAMES)}
-            )
-            self._plant_core = self._plant_core.replace(params=params)
 
     def _observe(self) -> None:
         task.bridge_observe(

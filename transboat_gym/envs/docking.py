@@ -97,20 +97,30 @@ class DockingCore(BoatBatch):
         return np.vstack([self.r0[i], task.waypoints(self.l[i], self.docking, self.L0)])
 
     # ------------------------------------------------------------------ reset and step
-    def reset_envs(self, idx: np.ndarray, rngs: list[np.random.Generator]) -> None:
+    def reset_envs(
+        self,
+        idx: np.ndarray,
+        rngs: list[np.random.Generator],
+        q0: np.ndarray | None = None,
+        l0: np.ndarray | None = None,
+    ) -> None:
         """Reset envs ``idx``, each drawing from its own generator (same draws as a single env).
 
         Draw order per env: its start pose R0 (``tasks.docking.sample_start``), then the boat's
-        own draws (:meth:`BoatBatch.reset_boats`).
+        own draws (:meth:`BoatBatch.reset_boats`). ``q0 (len(idx), 6)`` and ``l0 (len(idx),)``,
+        if given, put the boats there instead of the drawn start (drawn all the same; R0 is then
+        the given pose).
         """
-        q0 = np.zeros((len(idx), 6))
+        drawn = np.zeros((len(idx), 6))
         for j, (i, rng) in enumerate(zip(idx, rngs, strict=True)):
             self.r0[i] = task.sample_start(
                 rng, self.form.l_m, self.docking, self.L0, POOL_HALF_SIZE_M, _HULL_HALF0
             )
-            q0[j, :3] = self.r0[i]
-        self.reset_boats(idx, rngs, q0)
+            drawn[j, :3] = self.r0[i]
         idx = np.asarray(idx, dtype=np.int64)
+        if q0 is not None:
+            self.r0[idx] = q0[:, :3]
+        self.reset_boats(idx, rngs, drawn if q0 is None else q0, l0)
         task.docking_reset(
             idx, self.q, self.l, self._P, self.phase, self.docked, self.retries, self.touching,
             self.potential, self.terms, self.reward, self.terminated,
@@ -127,30 +137,25 @@ class DockingCore(BoatBatch):
         )  # fmt: skip
         # no pull anywhere: the fast paper kernel (bit-equal to the tau_ext one with zeros)
         self.apply(a, rngs, skip, self._tau if pulled else None)
-        changed = task.docking_transition(
+        task.docking_transition(  # a capture, bounce or hold moves q in place: the owner's
             self.q, self.l, self.attitude, self.action, self._closing0, 4, self.mag_col, self._P,
             self._w, POOL_HALF_SIZE_M, _HULL_HALF0, self.phase, self.docked, self.retries,
             self.touching, self.hold, self.potential, self.terms, self.reward, self.terminated,
         )  # fmt: skip
-        if changed:  # a capture, bounce or hold moved the true state: the plant carries on from it
-            self._sync_plant()
         self._observe()
 
     def place_boat(self, i: int, q: Any, attitude: Any = None) -> None:
         """Put boat ``i`` at the state ``q (6,)`` [m, m, rad, m/s, m/s, rad/s] (and, if given,
-        roll and pitch ``(2,)`` [rad], at rest) directly, for tests and scripted scenarios; the
-        plant, the measurement (a sensor's history is not rewritten), the observation and the
-        reward's potential follow. The task's phase, retries and docked flag are kept."""
+        roll and pitch ``(2,)`` [rad], at rest) directly, mid-episode, for tests and scripted
+        scenarios (:meth:`BoatBatch.place`); the plant, the measurement (a sensor's history is
+        not rewritten), the observation and the reward's potential follow. The task's phase,
+        retries and docked flag are kept. To start an episode somewhere, use the reset option
+        ``q0`` instead."""
         q = np.asarray(q, dtype=np.float64)
         if q.shape != (6,) or not np.isfinite(q).all():
             raise ValueError(f"q must be 6 finite numbers [x, y, psi, u, v, r], got {q!r}")
-        self.q[:, i] = q
-        if self.meas is not self.q:
-            self.meas[:, i] = q
-        if attitude is not None:
-            self.attitude[i] = attitude
-        self._sync_plant(i if attitude is not None else None)
         idx = np.array([i], dtype=np.int64)
+        self.place(idx, q[None], None if attitude is None else np.reshape(attitude, (1, 2)))
         keep = self.phase[i], self.docked[i], self.retries[i]
         task.docking_reset(
             idx, self.q, self.l, self._P, self.phase, self.docked, self.retries, self.touching,
@@ -158,17 +163,6 @@ class DockingCore(BoatBatch):
         )  # fmt: skip
         self.phase[i], self.docked[i], self.retries[i] = keep
         self._observe()
-
-    def _sync_plant(self, attitude_of: int | None = None) -> None:
-        if self._pstate is None:
-            return
-        state = self._pstate._replace(q=self.q.T.copy())
-        if attitude_of is not None:
-            att = np.array(state.attitude)
-            att[attitude_of] = 0.0
-            att[attitude_of, 0::2] = self.attitude[attitude_of]
-            state = state._replace(attitude=att)
-        self._pstate = state
 
     def _observe(self) -> None:
         task.docking_observe(

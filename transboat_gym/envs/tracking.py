@@ -100,13 +100,21 @@ class TrackingCore(BoatBatch):
         return ref
 
     # ------------------------------------------------------------------ reset and step
-    def reset_envs(self, idx: np.ndarray, rngs: list[np.random.Generator]) -> None:
+    def reset_envs(
+        self,
+        idx: np.ndarray,
+        rngs: list[np.random.Generator],
+        q0: np.ndarray | None = None,
+        l0: np.ndarray | None = None,
+    ) -> None:
         """Reset envs ``idx``, each drawing from its own generator (same draws as a single env).
 
         Draw order per env: its random path (``trajectory="random"``), its start pose, then the
-        boat's own draws (:meth:`BoatBatch.reset_boats`).
+        boat's own draws (:meth:`BoatBatch.reset_boats`). ``q0 (len(idx), 6)`` and ``l0
+        (len(idx),)``, if given, put the boats there instead of the drawn start (drawn all the
+        same).
         """
-        q0 = np.zeros((len(idx), 6))
+        drawn = np.zeros((len(idx), 6))
         for j, (i, rng) in enumerate(zip(idx, rngs, strict=True)):
             if self.random_paths:
                 path = refs.random_smooth(
@@ -115,8 +123,8 @@ class TrackingCore(BoatBatch):
                 self.bank.set(i, path)
             start = self.reference(i).state(0.0)
             noise = rng.uniform(-1.0, 1.0, 3) * np.array([self.reset_noise, self.reset_noise, 0.2])
-            q0[j, :3] = start[:3] + noise
-        self.reset_boats(idx, rngs, q0)
+            drawn[j, :3] = start[:3] + noise
+        self.reset_boats(idx, rngs, drawn if q0 is None else q0, l0)
         self._outputs()
 
     def _outputs(self) -> None:

@@ -20,7 +20,7 @@ from ..dynamics import kernels as dyn
 from ..dynamics import mechanism
 from ..dynamics.params import load_params
 from ..dynamics.waves import HULL
-from ..envs.actions import check_action_batch, decode_actions, servo_expansion
+from ..envs.actions import check_action_batch, decode_actions, servo_expansion, tick
 from ..envs.boats import BoatBatch
 from ..envs.bridge import _quadratic, _typed
 from ..tasks import bridge as task
@@ -138,6 +138,9 @@ class ConstructionCore:
         self.l_step = np.zeros(B)
         self.l = np.zeros(K)
         self._l_mid = np.zeros(K)
+        self._l_cmd = np.zeros(K)
+        self._magnet = np.zeros(K, dtype=np.bool_)
+        self._exp_col = 4 if bb.form.free else -1
         self._f_boats = np.zeros((4, K))
         self.t, self.steps = np.zeros(K), np.zeros(K, dtype=np.int64)
         self.action = np.zeros((K, self.n_act))
@@ -226,16 +229,14 @@ class ConstructionCore:
             self.closing0, self.pick,
         )  # fmt: skip
         bb = self.boats
-        if decode_actions(a, bb.f_pos, bb.f_neg, self.action, self._f_boats, self.t, self.steps,
-                          self.dt):  # fmt: skip
-            self.t -= self.dt
-            self.steps -= 1
-            raise ValueError("action must be finite, got NaN or inf")
+        if decode_actions(a, bb.f_pos, bb.f_neg, self._exp_col, self.mag_col, self.action,
+                          self._f_boats, self._l_cmd, self._magnet):  # fmt: skip
+            raise ValueError("action must be finite, got NaN or inf")  # nothing changed
         self.f[:, :K] = self._f_boats
         l_mid = self.l
         if bb.form.free:
             l_mid = self._l_mid
-            servo_expansion(self.action, 4, self.l, bb._servo_step, l_mid)
+            servo_expansion(self._l_cmd, self.l, bb.servo_step_m, l_mid)
             self.radius[:K] = _HULL_HALF0 + self.l
         self.l_step[:K] = l_mid
         # every boat and block of the env in one call of the Fossen kernel
@@ -243,6 +244,7 @@ class ConstructionCore:
             self.q, self.f, self.l_step, self.dt, self.coef, self.L0, self.tau, _NO_CURRENT,
             self.quad, self.q,
         )  # fmt: skip
+        tick(self.t, self.steps, self.dt)
         self._settle()
         self.n_filled = mk.construction_transition(
             self.q, self.l, self.f, self.action, self.mag_col, K, self.closing0, self.pick,

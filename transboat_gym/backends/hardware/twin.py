@@ -2,8 +2,9 @@
 
 Two :class:`~.emulator.BoardEmulator` boards on ptys (or the firmware under simavr, through
 the same pty interface), a physics thread that reads the thruster board's pulse widths and the
-servo board's angles and advances the paper model through the propulsion map
-(:meth:`~transboat_gym.backends.sim.SimBackend.apply_pulses`), a :class:`~.mocap.FakeMotive`
+servo board's angles and advances the boat through the propulsion map
+(:meth:`~transboat_gym.backends.sim.SimBackend.apply_pulses`: the envs' own one-boat
+``BoatBatch``, its servo model and its paper-model kernel), a :class:`~.mocap.FakeMotive`
 streaming the simulated pose as NatNet frames on 127.0.0.1, and optionally the magnet's UDP
 emulator. :meth:`DigitalTwin.config` is the ``boat.yaml`` mapping that points the hardware
 backend at them.
