@@ -137,7 +137,6 @@ class BoatBatch:
             )
         elif attitude:  # roll and pitch wanted in calm water too (heel from the thrusters)
             self.plant = plant_mod.PlantConfig(params=self.params, attitude=AttitudeParams())
-        self.sensor = None if self.plant is None else self.plant.sensor
         self.backend: BatchBackend
         self.use_backend(KernelBackend() if self.plant is None else PlantBackend(self.plant))
 

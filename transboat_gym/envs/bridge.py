@@ -363,6 +363,15 @@ class BridgeEnv(CoreEnv):
     ``q``, ``thrust_n``, ``expansion_m``, ``time_s``, ``roll_rad``, ``pitch_rad``,
     ``reward_terms``.
 
+    ## Starting State
+    At rest at the design's start, ``+-start_noise_m`` and ``+-start_noise_rad`` (uniform); the
+    first block at the pickup point.
+    ``reset(seed=s, options={"q0": [x, y, psi, u, v, r], "expansion_m": l})`` starts the
+    episode at that state [m, m, rad, m/s, m/s, rad/s] and expansion [m] (the free form's; a
+    fixed form takes only its own) instead, after the same draws, with the observation and info
+    of that start; the native vector env takes ``q0 (num_envs, 6)`` and ``expansion_m`` a
+    number or ``(num_envs,)``. Other reset options raise and list these.
+
     ## Version History
     * v0: initial release.
     """

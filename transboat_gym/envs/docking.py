@@ -278,6 +278,15 @@ class DockingEnv(CoreEnv):
     ``lateral_offset_m``, ``yaw_error_rad``, ``closing_speed_mps``, ``vertical_offset_m``,
     ``reward_terms`` (SI units).
 
+    ## Starting State
+    At rest at the random pose R0 (``tasks.docking.sample_start``).
+    ``reset(seed=s, options={"q0": [x, y, psi, u, v, r], "expansion_m": l})`` starts the
+    episode at that state [m, m, rad, m/s, m/s, rad/s] and expansion [m] (the free form's; a
+    fixed form takes only its own) instead, after the same draws, with the observation and info
+    of that start; the native vector env takes ``q0 (num_envs, 6)`` and ``expansion_m`` a
+    number or ``(num_envs,)``. Other reset options raise and list these. With ``q0``, R0 is
+    the given pose.
+
     ## Version History
     * v0: initial release.
     """

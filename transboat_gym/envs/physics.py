@@ -32,6 +32,7 @@ if TYPE_CHECKING:
 
 __all__ = ["FIELD_ARRAYS", "BatchBackend", "KernelBackend", "PlantBackend", "servo_step"]
 
+_paper_step_soa = kernels.paper_step_soa
 _ZERO2 = np.zeros((2, 1))
 _ZERO3 = np.zeros((3, 1))
 #: The per-boat arrays of a ``dynamics.waves.WaveField``.
@@ -105,8 +106,11 @@ class KernelBackend:
     place by ``dynamics.kernels`` (``paper_step_soa``, or ``plant_step_soa`` with a task
     force); the boats' per-env coefficients are ``boats.coef``."""
 
+    def __init__(self) -> None:
+        self._free = False
+
     def attach(self, boats: BoatBatch) -> None:
-        pass
+        self._free = boats.form.free
 
     def reset(self, boats: BoatBatch, idx: np.ndarray, rngs: list[np.random.Generator]) -> None:
         pass
@@ -118,10 +122,12 @@ class KernelBackend:
         skip: np.ndarray | None,
         tau_ext: np.ndarray | None,
     ) -> None:
-        l_step = servo_step(boats)
-        q = boats.q
+        q, l_step = boats.q, boats.l
+        if self._free:  # :func:`servo_step`, inline: this is the envs' hot path
+            servo_expansion(boats.l_cmd, l_step, boats.servo_step_m, boats.l_mid)
+            l_step = boats.l_mid
         if tau_ext is None:
-            kernels.paper_step_soa(q, boats.f, l_step, boats.dt, boats.coef, boats.L0, q)
+            _paper_step_soa(q, boats.f, l_step, boats.dt, boats.coef, boats.L0, q)
         else:
             kernels.plant_step_soa(
                 q, boats.f, l_step, boats.dt, boats.coef, boats.L0,

@@ -217,6 +217,15 @@ class TrackingEnv(CoreEnv):
     path; ``randomize``: relative scale of per-episode parameter randomisation (0);
     ``speed_mps``: reference speed (0.15); ``reset_noise_m`` (0.25); ``reward_weights``.
 
+    ## Starting State
+    At rest at the reference's start, ``+-reset_noise_m`` in ``x`` and ``y`` and ``+-0.2`` rad
+    in heading (uniform).
+    ``reset(seed=s, options={"q0": [x, y, psi, u, v, r], "expansion_m": l})`` starts the
+    episode at that state [m, m, rad, m/s, m/s, rad/s] and expansion [m] (the free form's; a
+    fixed form takes only its own) instead, after the same draws, with the observation and info
+    of that start; the native vector env takes ``q0 (num_envs, 6)`` and ``expansion_m`` a
+    number or ``(num_envs,)``. Other reset options raise and list these.
+
     ## Version History
     * v0: initial release.
     """
