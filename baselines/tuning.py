@@ -13,9 +13,10 @@ The classic closed-loop procedure, one axis at a time, as the paper did on the r
    about its mean over the last half of the run);
 4. the classic rules: ``K_P = 0.6 K_u``, ``T_i = T_u / 2``, ``T_d = T_u / 8``.
 
-All candidate gains of a sweep are simulated as one batch of boats: the env's own physics
-(``BoatBatch.apply`` of a ``TransBoat/Tracking-v0`` vector env, so ``fidelity`` and
-``sea_state`` apply), without the tracking task's reference or termination. The result is given
+All candidate gains of a sweep are simulated as one batch of boats: the envs' own physics
+(``transboat_gym.envs.boats.BoatBatch``, the boats of every TransBoat env without a task, so
+``fidelity`` and ``sea_state`` apply), built here rather than read out of an env, with no
+reference, walls or termination. The result is given
 in Table III's reading (:class:`~baselines.pid.TableReading` ``STANDARD``: the ``K_I``, ``K_D``
 columns are ``T_i``, ``T_d`` [s]) and as parallel :class:`~baselines.pid.PIDGains` terms.
 
@@ -34,6 +35,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from transboat_gym.validation import reject_unknown
 
 from .pid import TABLE_III, pid_law, table_gains
 from .policy import forces_to_actions
@@ -95,57 +98,55 @@ def _parse(value: Any, cls: Any, name: str) -> Any:
         ) from None
 
 
+#: the options of the boats (``BoatBatch``) a tuning passes on; ``form`` is its own argument
+_BOAT_OPTIONS = ("sea_state", "fidelity", "dt", "params", "randomize", "attitude")
+
+
 def _simulate(
     env_id: str, form: Any, axis: Axis, kps: np.ndarray, step: float, duration_s: float,
     seed: int, env_options: dict[str, Any],
 ) -> tuple[np.ndarray, float]:  # fmt: skip
     """Step responses ``(len(kps), T)`` of the tuned axis' error under P control, and ``dt``."""
-    import gymnasium as gym
+    from transboat_gym.envs.boats import BoatBatch
+    from transboat_gym.envs.registration import ENV_IDS
 
-    import transboat_gym  # noqa: F401  (registers the env ids)
-
+    if env_id not in ENV_IDS:
+        raise ValueError(f"unknown env_id {env_id!r}; valid ones are: {', '.join(ENV_IDS)}")
+    reject_unknown(env_options, _BOAT_OPTIONS, "boat option")
     n = len(kps)
-    venv = gym.make_vec(
-        env_id, num_envs=n, vectorization_mode="vector_entry_point", form=form, **env_options
-    )
-    try:
-        core = venv.unwrapped.core if hasattr(venv.unwrapped, "core") else venv.core
-        if core.form.free:
-            raise ValueError("tune a fixed form (contracted, expanded or an expansion in m)")
-        venv.reset(seed=seed)
-        rngs = [np.random.default_rng([seed, i]) for i in range(n)]
-        idx = np.arange(n)
-        core.reset_boats(idx, rngs, np.zeros((n, 6)))
-        j = list(Axis).index(axis)
-        sp = np.zeros(3)
-        sp[j] = step
-        k = np.array(table_gains(core.l, "standard", core.params.l_min_m, core.params.l_max_m))
-        k[:, :, j] = 0.0
-        k[:, 0, j] = kps
-        integral = np.zeros((n, 3))
-        f_pos, f_neg = np.array(core.f_pos), np.array(core.f_neg)
-        steps = int(np.rint(duration_s / core.dt))
-        out = np.zeros((n, steps))
-        for t in range(steps):
-            x, y, psi, u, v, r = core.q
-            c, s = np.cos(psi), np.sin(psi)
-            dx, dy = sp[0] - x, sp[1] - y
-            e = np.stack(
-                [c * dx + s * dy, -s * dx + c * dy, np.arctan2(np.sin(sp[2] - psi),
-                                                                np.cos(sp[2] - psi))],
-                axis=-1,
-            )  # fmt: skip
-            e_dot = -np.stack([u, v, r], axis=-1)
-            out[:, t] = e[:, j]
-            f, integral = pid_law(
-                e, e_dot, integral, k, core.params.lever_arm(core.l), core.dt, f_pos, f_neg
-            )
-            a = np.zeros((n, core.n_act))
-            a[:, :4] = forces_to_actions(f, f_pos, f_neg)
-            core.apply(a, rngs)
-        return out, float(core.dt)
-    finally:
-        venv.close()
+    # the envs' own physics, the boats without a task (no reference, no walls, no termination)
+    boats = BoatBatch(n, form=form, **env_options)
+    if boats.form.free:
+        raise ValueError("tune a fixed form (contracted, expanded or an expansion in m)")
+    rngs = [np.random.default_rng([seed, i]) for i in range(n)]
+    boats.reset_boats(np.arange(n), rngs, np.zeros((n, 6)))  # at rest at the origin
+    params, dt = boats.params, float(boats.dt)
+    j = list(Axis).index(axis)
+    sp = np.zeros(3)
+    sp[j] = step
+    k = np.array(table_gains(boats.l, "standard", params.l_min_m, params.l_max_m))
+    k[:, :, j] = 0.0
+    k[:, 0, j] = kps
+    integral = np.zeros((n, 3))
+    f_pos, f_neg = np.array(boats.f_pos), np.array(boats.f_neg)
+    steps = int(np.rint(duration_s / dt))
+    out = np.zeros((n, steps))
+    for t in range(steps):
+        x, y, psi, u, v, r = boats.q
+        c, s = np.cos(psi), np.sin(psi)
+        dx, dy = sp[0] - x, sp[1] - y
+        e = np.stack(
+            [c * dx + s * dy, -s * dx + c * dy, np.arctan2(np.sin(sp[2] - psi),
+                                                            np.cos(sp[2] - psi))],
+            axis=-1,
+        )  # fmt: skip
+        e_dot = -np.stack([u, v, r], axis=-1)
+        out[:, t] = e[:, j]
+        f, integral = pid_law(e, e_dot, integral, k, params.lever_arm(boats.l), dt, f_pos, f_neg)
+        a = np.zeros((n, boats.n_act))
+        a[:, :4] = forces_to_actions(f, f_pos, f_neg)
+        boats.apply(a, rngs)
+    return out, dt
 
 
 def _oscillation(e: np.ndarray, dt: float, step: float) -> tuple[bool, tuple[float, ...], float]:
@@ -179,15 +180,16 @@ def ziegler_nichols(
     """The Ziegler-Nichols closed-loop tuning of one axis on the simulator (module docstring).
 
     Args:
-        env_id: a registered TransBoat env whose vector env exposes its core (default the
-            tracking env; its reference is not used).
+        env_id: a registered TransBoat env id (checked; every env's boats are the same
+            ``BoatBatch``, built here with ``form`` and ``env_options``).
         form: ``"contracted"``, ``"expanded"`` or an expansion [m].
         axis: ``"longitudinal" | "lateral" | "rotational"`` (:class:`Axis`).
         step: the setpoint step [m, or rad for the rotational axis] (0.1 m, 0.2 rad).
         kp_range: the sweep's bounds of ``K_P``; n_gains: its log-spaced gains per pass;
         refine: bisection passes between the last decaying and the first sustained gain.
         duration_s: simulated time of each step response [s].
-        seed: the envs' seed; env_options: passed to the env (``fidelity``, ``sea_state``...).
+        seed: the boats' seed; env_options: the boats' options (``fidelity``, ``sea_state``,
+            ``dt``, ``params``, ``randomize``, ``attitude``).
 
     Raises ``ValueError`` for a bad axis, or when no gain in ``kp_range`` oscillates.
     """

@@ -54,6 +54,10 @@ def test_bad_arguments_raise():
         ziegler_nichols(kp_range=(10.0, 1.0))
     with pytest.raises(ValueError, match="fixed form"):
         ziegler_nichols(form="free")
+    with pytest.raises(ValueError, match="unknown boat option 'trajectory'"):
+        ziegler_nichols(trajectory="square")
+    with pytest.raises(ValueError, match="unknown env_id"):
+        ziegler_nichols(env_id="CartPole-v1")
 
 
 def test_cli_prints_the_gains_beside_table_iii(capsys):
