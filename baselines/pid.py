@@ -246,13 +246,8 @@ class PID(BatchController):
     def __init__(self, env: Any, **options: Any) -> None:
         check_options(options, _OPTIONS, "PID")
         spec, self.n_envs = controller_spec(env, "tracking", "PID")
-        self.params = spec.params
+        self.adopt(spec)
         self.dt = float(spec.dt)
-        self.form = spec.form
-        self.f_pos = np.array(spec.f_pos, dtype=np.float64)
-        self.f_neg = np.array(spec.f_neg, dtype=np.float64)
-        self.n_act = spec.n_act
-        self.n_obs = spec.n_obs
 
         gains = options.get("gains")
         if gains is not None and not isinstance(gains, PIDGains):

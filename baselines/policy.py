@@ -134,6 +134,17 @@ class BatchController(abc.ABC):
     def act(self, obs: np.ndarray, state: Any) -> tuple[np.ndarray, Any]:
         """Normalised actions ``(N, n_act)`` and the new state for ``obs (N, n_obs)`` float64."""
 
+    def adopt(self, spec: BoatSpec) -> None:
+        """Take the boat's configuration from its description: ``spec``, ``params``, ``form``,
+        the thruster limits ``f_pos``, ``f_neg`` [N] and the layout ``n_act``, ``n_obs``."""
+        self.spec = spec
+        self.params = spec.params
+        self.form = spec.form
+        self.f_pos = np.array(spec.f_pos, dtype=np.float64)
+        self.f_neg = np.array(spec.f_neg, dtype=np.float64)
+        self.n_act = spec.n_act
+        self.n_obs = spec.n_obs
+
     @staticmethod
     def _rows(value: Any, name: str, shape: tuple[int, ...]) -> tuple[np.ndarray, bool]:
         """``value`` as float64 rows ``(N, *shape)`` (one row if it has ``shape``), finite."""

@@ -141,13 +141,8 @@ class NMPC(BatchController):
         require_casadi()
         check_options(options, _OPTIONS, "NMPC")
         spec, self.n_envs = controller_spec(env, "tracking", "NMPC")
-        self.params = spec.params
+        self.adopt(spec)
         self.env_dt = float(spec.dt)
-        self.form = spec.form
-        self.f_pos = np.array(spec.f_pos, dtype=np.float64)
-        self.f_neg = np.array(spec.f_neg, dtype=np.float64)
-        self.n_act = spec.n_act
-        self.n_obs = spec.n_obs
 
         horizon = options.get("horizon", 20)
         horizon = check_positive_int(horizon, "horizon")
