@@ -40,6 +40,7 @@ import numpy as np
 
 from transboat_gym.dynamics.allocation import allocate, body_forces
 from transboat_gym.tasks.tracking import TRACKING_OBS
+from transboat_gym.validation import parse_enum
 
 from .policy import BatchController, check_options, controller_spec, forces_to_actions
 
@@ -62,15 +63,6 @@ _I_SIN, _I_COS = TRACKING_OBS.index("sin_epsi"), TRACKING_OBS.index("cos_epsi")
 _I_NU = tuple(TRACKING_OBS.index(k) for k in ("u", "v", "r"))
 _I_REF = (TRACKING_OBS.index("uref"), TRACKING_OBS.index("vref"))
 _I_L = TRACKING_OBS.index("l")
-
-
-def _parse_enum(cls: Any, value: Any, name: str) -> Any:
-    try:
-        return cls(value.value if isinstance(value, enum.Enum) else value)
-    except ValueError:
-        raise ValueError(
-            f"unknown {name} {value!r}; valid ones are: {', '.join(m.value for m in cls)}"
-        ) from None
 
 
 @dataclass(frozen=True)
@@ -124,7 +116,7 @@ class TableReading(str, enum.Enum):
 
 def form_gains(form: str, reading: TableReading | str = TableReading.STANDARD) -> PIDGains:
     """Table III's gains of ``form`` (``"contracted"`` or ``"expanded"``) as parallel gains."""
-    reading = _parse_enum(TableReading, reading, "table_reading")
+    reading = parse_enum(TableReading, reading, "table_reading")
     if form not in TABLE_III:
         raise ValueError(f"unknown form {form!r}; valid ones are: {', '.join(TABLE_III)}")
     kp, k_i, k_d = (np.array(row) for row in TABLE_III[form])
@@ -254,10 +246,10 @@ class PID(BatchController):
             raise ValueError(f"gains must be a PIDGains or None, got {type(gains).__name__}")
         self.gains = gains
         self.feedforward = bool(options.get("feedforward", False))
-        self.saturation = _parse_enum(
+        self.saturation = parse_enum(
             Saturation, options.get("saturation", Saturation.CLIP), "saturation"
         )
-        self.table_reading = _parse_enum(
+        self.table_reading = parse_enum(
             TableReading, options.get("table_reading", TableReading.STANDARD), "table_reading"
         )
         exp = options.get("expansion_m")

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from transboat_gym.validation import reject_unknown
+from transboat_gym.validation import parse_enum, reject_unknown
 
 from .pid import TABLE_III, pid_law, table_gains
 from .policy import forces_to_actions
@@ -87,15 +87,6 @@ class ZieglerNichols:
     def parallel(self) -> tuple[float, float, float]:
         """``(kp, ki, kd)`` of the parallel form ``kp e + ki int(e) + kd e_dot``."""
         return (self.kp, self.kp / self.t_i, self.kp * self.t_d)
-
-
-def _parse(value: Any, cls: Any, name: str) -> Any:
-    try:
-        return cls(value.value if isinstance(value, enum.Enum) else value)
-    except ValueError:
-        raise ValueError(
-            f"unknown {name} {value!r}; valid ones are: {', '.join(m.value for m in cls)}"
-        ) from None
 
 
 #: the options of the boats (``BoatBatch``) a tuning passes on; ``form`` is its own argument
@@ -193,7 +184,7 @@ def ziegler_nichols(
 
     Raises ``ValueError`` for a bad axis, or when no gain in ``kp_range`` oscillates.
     """
-    axis = _parse(axis, Axis, "axis")
+    axis = parse_enum(Axis, axis, "axis")
     if step is None:
         step = 0.2 if axis is Axis.ROTATIONAL else 0.1
     lo, hi = (float(x) for x in kp_range)

@@ -38,3 +38,18 @@ def test_reject_unknown_lists_the_valid_names():
     v.reject_unknown({"a": 1}, ("a", "b"), "option")
     with pytest.raises(ValueError, match="unknown option 'c'; valid ones are: a, b"):
         v.reject_unknown({"c": 1}, ("b", "a"), "option")
+
+
+def test_parse_enum_takes_a_member_or_its_value_and_lists_the_valid_ones():
+    import enum
+
+    from transboat_gym.validation import parse_enum
+
+    class Colour(str, enum.Enum):
+        RED = "red"
+        BLUE = "blue"
+
+    assert parse_enum(Colour, "red", "colour") is Colour.RED
+    assert parse_enum(Colour, Colour.BLUE, "colour") is Colour.BLUE
+    with pytest.raises(ValueError, match=r"unknown colour 'green'; valid ones are: red, blue"):
+        parse_enum(Colour, "green", "colour")

@@ -14,6 +14,8 @@ import os
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from transboat_gym.validation import parse_enum
+
 from . import tasks
 from .episode import run_episode
 from .suites import EpisodeSpec
@@ -59,12 +61,7 @@ def run_all(
     address: str | None = None,
 ) -> None:
     """Run every spec and call ``on_result(record)`` in this process as each one finishes."""
-    try:
-        engine = Engine(engine)
-    except ValueError:
-        raise ValueError(
-            f"unknown engine {engine!r}; valid ones are: {', '.join(e.value for e in Engine)}"
-        ) from None
+    engine = parse_enum(Engine, engine, "engine")
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     order = sorted(specs, key=_cost, reverse=True)

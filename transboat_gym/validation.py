@@ -7,6 +7,7 @@ is a ``ValueError`` that names the argument and what is allowed, never a silent 
 
 from __future__ import annotations
 
+import enum
 import json
 import math
 import os
@@ -15,6 +16,8 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
+
+E = TypeVar("E", bound=enum.Enum)
 
 __all__ = [
     "as_float_array",
@@ -26,6 +29,7 @@ __all__ = [
     "check_positive_int",
     "is_positive_int",
     "load_json_file",
+    "parse_enum",
     "reject_unknown",
 ]
 
@@ -102,6 +106,17 @@ def check_in_range(arr: np.ndarray, lo: float, hi: float, name: str, unit: str =
         bad = amin if not lo <= amin else amax
         u = f" {unit}" if unit else ""
         raise ValueError(f"{name} must lie in [{lo}, {hi}]{u}, got {bad}{u}")
+
+
+def parse_enum(cls: type[E], value: Any, name: str) -> E:
+    """``value`` as a member of the string enum ``cls`` (a member, or its value), else a
+    ``ValueError``: ``unknown <name> <value>; valid ones are: <values>``."""
+    try:
+        return cls(value.value if isinstance(value, enum.Enum) else value)
+    except ValueError:
+        raise ValueError(
+            f"unknown {name} {value!r}; valid ones are: {', '.join(m.value for m in cls)}"
+        ) from None
 
 
 def reject_unknown(

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from transboat_gym.dynamics.params import TransBoatParams
+from transboat_gym.validation import parse_enum
 
 from .model import require_casadi
 from .transcription import PAPER_WEIGHTS, Transcription, Weights, transcribe
@@ -53,12 +54,7 @@ class SolverKind(str, enum.Enum):
 
 
 def parse_solver(value: Any, name: str = "solver") -> SolverKind:
-    try:
-        return SolverKind(value.value if isinstance(value, SolverKind) else value)
-    except ValueError:
-        raise ValueError(
-            f"unknown {name} {value!r}; valid ones are: {', '.join(k.value for k in SolverKind)}"
-        ) from None
+    return parse_enum(SolverKind, value, name)
 
 
 @dataclass(frozen=True)

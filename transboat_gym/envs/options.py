@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..dynamics.params import PAPER_PARAMS
+from ..validation import parse_enum
 
 __all__ = [
     "Fidelity",
@@ -79,12 +80,7 @@ def parse_form(spec: Any) -> FormSpec:
 
 
 def parse_fidelity(spec: Any) -> Fidelity:
-    try:
-        return Fidelity(spec.value if isinstance(spec, Fidelity) else spec)
-    except ValueError:
-        raise ValueError(
-            f"unknown fidelity {spec!r}; valid ones are: {', '.join(f.value for f in Fidelity)}"
-        ) from None
+    return parse_enum(Fidelity, spec, "fidelity")
 
 
 def parse_instance(value: Any, kind: type, name: str) -> Any:

@@ -38,6 +38,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..dynamics.params import TransBoatParams
+from ..validation import parse_enum
 from .options import Fidelity, FormSpec
 
 __all__ = [
@@ -62,12 +63,7 @@ class ObsMode(str, enum.Enum):
 
 
 def parse_obs_mode(spec: Any) -> ObsMode:
-    try:
-        return ObsMode(spec.value if isinstance(spec, ObsMode) else spec)
-    except ValueError:
-        raise ValueError(
-            f"unknown obs_mode {spec!r}; valid ones are: {', '.join(m.value for m in ObsMode)}"
-        ) from None
+    return parse_enum(ObsMode, spec, "obs_mode")
 
 
 @dataclass(frozen=True, eq=False)

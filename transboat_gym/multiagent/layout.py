@@ -19,6 +19,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..tasks.blocks import BlockParams
+from ..validation import parse_enum
 
 __all__ = ["ConstructionDesign", "Layout", "parse_layout"]
 
@@ -31,14 +32,7 @@ class Layout(str, enum.Enum):
 
 
 def parse_layout(spec: object) -> Layout:
-    if isinstance(spec, Layout):
-        return spec
-    try:
-        return Layout(spec)
-    except ValueError:
-        raise ValueError(
-            f"unknown layout {spec!r}; valid ones are: {', '.join(x.value for x in Layout)}"
-        ) from None
+    return parse_enum(Layout, spec, "layout")
 
 
 @dataclass(frozen=True)
