@@ -45,11 +45,13 @@ contact; more boats at work at once deadlock on some seeds in the 6 m pool.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from ..planners import Controller, _Planner, _wrap
+from .data import FleetData, fleet_data
 from .right_of_way import RightOfWay
 from .state import (
     _ATT,
@@ -87,14 +89,15 @@ class _FleetDriver(_Planner):
     task = "bridge"
     task_name = "construction"
 
-    def __init__(self, fleet: FleetPlanner, controller: Any, **options: Any) -> None:
-        from transboat_gym.envs.spec import ObsMode, describe
+    def __init__(self, fleet: FleetPlanner, spec: Any, controller: Any, **options: Any) -> None:
+        from transboat_gym.envs.spec import ObsMode
         from transboat_gym.tasks.bridge import BRIDGE_OBS
 
-        core = fleet.core
         # one lane: the planner batch's rows are the fleet's boats, each a bridge boat
-        spec = describe(core.boats, "bridge", BRIDGE_OBS, ObsMode.TASK, 0, {})
-        super().__init__(spec, controller, **options)
+        n = len(BRIDGE_OBS) + spec.n_act
+        lane = replace(spec, task="bridge", obs_names=spec.obs_names[:n], mode=ObsMode.TASK,
+                       geometry={})  # fmt: skip
+        super().__init__(lane, controller, **options)
         self.fleet = fleet
         ix = {k: j for j, k in enumerate(BRIDGE_OBS)}
         self.ix = ix
@@ -102,7 +105,7 @@ class _FleetDriver(_Planner):
         self.i_l = ix["l"]
 
     def pose(self, o: np.ndarray, row: np.ndarray) -> tuple[float, float, float]:
-        q = self.fleet.core.q
+        q = self.fleet._data.q
         i = int(o[-1])
         return float(q[0, i]), float(q[1, i]), float(_wrap(q[2, i]))
 
@@ -129,15 +132,10 @@ class FleetPlanner(RightOfWay):
     """
 
     def __init__(self, env: Any, controller: Any = "pid", **options: Any) -> None:
-        from transboat_gym.multiagent.construction_v0 import raw_env
-        from transboat_gym.multiagent.core import ConstructionCore
+        from transboat_gym.envs.spec import BoatSpec
 
-        base = env
-        for _ in range(8):  # PettingZoo wrappers keep the parallel env in ``.env``
-            if isinstance(base, raw_env):
-                break
-            base = getattr(base, "env", None) or getattr(base, "unwrapped", None)
-        if not isinstance(base, raw_env) or not isinstance(base.core, ConstructionCore):
+        spec = getattr(getattr(env, "unwrapped", None), "boat_spec", None)
+        if not isinstance(spec, BoatSpec) or spec.task != "construction":
             raise ValueError(
                 "FleetPlanner drives a construction_v0 parallel env "
                 f"(construction_v0.parallel_env(...)), got {type(env).__name__}"
@@ -157,10 +155,11 @@ class FleetPlanner(RightOfWay):
             raise ValueError(
                 f"unknown FleetPlanner option(s) {sorted(unknown)}; valid ones: {list(_OPTIONS)}"
             )
-        self.env = base
-        self.core = base.core
-        self.agents = list(base.possible_agents)
-        self.K, self.M = self.core.K, self.core.M
+        geometry = spec.geometry
+        self.env = env  # for act() on an env in the task observation mode only
+        self.spec = spec
+        self.agents = list(env.possible_agents)
+        self.K, self.M = int(geometry["n_boats"]), int(geometry["n_blocks"])
         self.safety = float(own.get("safety_m", 0.15))
         working = own.get("max_working", 2)
         if not (0.0 < self.safety <= 1.0):
@@ -168,17 +167,17 @@ class FleetPlanner(RightOfWay):
         if isinstance(working, bool) or not isinstance(working, (int, np.integer)) or working < 1:
             raise ValueError(f"max_working must be a positive integer, got {working!r}")
         self.max_working = min(int(working), self.K)
-        self.driver = _FleetDriver(self, controller, **options)
+        self.driver = _FleetDriver(self, spec, controller, **options)
         self.controller = self.driver.controller
-        c = self.core
-        self.n_obs = int(base.observation_spaces[self.agents[0]].shape[0])
-        self.arm0 = float(c.L0 + c.docking.interface_offset_m)
-        self.prep = float(c.docking.prep_distance_m)
-        self.half_w = float(c.block.width_m / 2)
-        self.block_r = 0.5 * math.hypot(c.block.length_m, c.block.width_m)
-        from transboat_gym.tasks.references import POOL_HALF_SIZE_M
-
-        self.pool_half = float(POOL_HALF_SIZE_M)
+        docking, block = geometry["docking"], geometry["block"]
+        self.n_obs = spec.n_obs
+        self.slots = np.array(geometry["slots"])
+        self.hull_r0 = float(geometry["hull_radius0_m"])
+        self.arm0 = float(spec.lever_arm0_m + docking.interface_offset_m)
+        self.prep = float(docking.prep_distance_m)
+        self.half_w = float(block.width_m / 2)
+        self.block_r = 0.5 * math.hypot(block.length_m, block.width_m)
+        self.pool_half = float(geometry["pool_half_size_m"])
         self.horizon_s, self.evade_m, self.block_margin = 3.0, 0.5, 0.05
         self.depot_exit_m, self.depot_wait_m, self.depot_gap = 0.5, 1.0, 1.5
         self.head_wait_m, self.exit_m = (0.8, 1.0), 0.6
@@ -203,7 +202,7 @@ class FleetPlanner(RightOfWay):
     # ------------------------------------------------------------------ geometry
     def _pick_goal(self, j: int, l: float, back_m: float) -> np.ndarray:
         """The boat's pose ``back_m`` off block ``j``'s docking face (its true pose)."""
-        q = self.core.q
+        q = self._data.q
         b = self.K + j
         psi = float(q[2, b])
         n = np.array([-math.sin(psi), math.cos(psi)])
@@ -213,7 +212,7 @@ class FleetPlanner(RightOfWay):
     def _slot_goal(self, s: int, l: float, beyond_m: float) -> np.ndarray:
         """The boat's pose that puts its block ``beyond_m`` past slot ``s`` along the row (as
         :meth:`BridgePlanner._slot_goal`)."""
-        slot = self.core.slots[s]
+        slot = self.slots[s]
         psi = float(_wrap(slot[2] - math.pi / 2))
         d = l + self.arm0 + self.half_w
         bx = slot[0] + beyond_m * math.cos(slot[2])
@@ -227,15 +226,15 @@ class FleetPlanner(RightOfWay):
         along, back = self.head_wait_m
         goal = self._slot_goal(s, l, self.prep + along)
         goal[:2] -= back * np.array([math.cos(goal[2]), math.sin(goal[2])])
-        lim = self.pool_half - float(self.core.radius[i]) - 0.1
+        lim = self.pool_half - float(self._data.radius[i]) - 0.1
         goal[:2] = np.clip(goal[:2], -lim, lim)
         return goal
 
     def _reach(self, i: int) -> float:
         """Boat ``i``'s extent from its centre: the hull disc, or the far edge of its block."""
-        r = float(self.core.radius[i])
-        if self.core.carried[i] >= 0:
-            r = max(r, float(self.core.l[i]) + self.arm0 + 2 * self.half_w)
+        r = float(self._data.radius[i])
+        if self._data.carried[i] >= 0:
+            r = max(r, float(self._data.l[i]) + self.arm0 + 2 * self.half_w)
         return r
 
     # ------------------------------------------------------------------ fleet logic
@@ -243,7 +242,7 @@ class FleetPlanner(RightOfWay):
         """The Hungarian assignment of boats to free blocks at the episode's start."""
         from scipy.optimize import linear_sum_assignment
 
-        c = self.core
+        c = self._data
         free = [j for j in range(self.M) if c.carrier[j] < 0 and c.slot_of[j] < 0]
         if not free:
             return
@@ -260,7 +259,7 @@ class FleetPlanner(RightOfWay):
 
     def _claim(self, i: int, fleet: np.ndarray) -> bool:
         """Boat ``i`` takes the nearest free block nobody has claimed (greedy); False: none."""
-        c = self.core
+        c = self._data
         taken = {int(b) for b in fleet[:, _BLOCK] if b >= 0}
         if len(taken) >= self.max_working:  # enough boats at work: it stays parked
             return False
@@ -284,12 +283,12 @@ class FleetPlanner(RightOfWay):
     def _head_ready(self, i: int) -> bool:
         """Every slot before boat ``i``'s is filled (the row grows from its anchored end)."""
         s = self._slot_for(int(self._fleet[i, _TURN]))
-        return all(self.core.filled[t] >= 0 for t in range(s))
+        return all(self._data.filled[t] >= 0 for t in range(s))
 
     def _depot_next(self, i: int) -> bool:
         """Boat ``i`` has the lowest turn of the boats waiting for the depot, and no boat is
         going for a block within ``depot_gap`` of its own."""
-        fleet, rows, c = self._fleet, self._rows, self.core
+        fleet, rows, c = self._fleet, self._rows, self._data
         mine = fleet[i, _TURN]
         here = c.q[:2, self.K + int(fleet[i, _BLOCK])]
         for k in range(self.K):
@@ -316,7 +315,7 @@ class FleetPlanner(RightOfWay):
 
     # ------------------------------------------------------------------ modes
     def _mode_step(self, i: int, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> Any:
-        d, c, fleet = self.driver, self.core, self._fleet
+        d, c, fleet = self.driver, self._data, self._fleet
         ix, l = d.ix, float(o[d.ix["l"]])
         if o[-2] < 0.5 or not c.alive[i]:  # not a live agent (or boat): nothing to do
             return None, 0.0, False, l
@@ -421,7 +420,7 @@ class FleetPlanner(RightOfWay):
             goal = row[_GOAL : _GOAL + 3]
             if d.reached(row, p, goal, nu, 0.08, 0.15):
                 fleet[i, _DONE] = fleet[:, _DONE].max() + 1
-                slot = c.slots[s]
+                slot = self.slots[s]
                 back = np.array([math.cos(p[2]), math.sin(p[2])])
                 along = np.array([math.cos(slot[2]), math.sin(slot[2])])
                 d.enter(row, _EXIT, p, np.r_[p[:2] - self.exit_m * (back + 0.5 * along), p[2]])
@@ -436,7 +435,9 @@ class FleetPlanner(RightOfWay):
         return goal, d.cruise, False, l
 
     # ------------------------------------------------------------------ policy
-    def _obs_matrix(self, observations: dict[str, Any]) -> np.ndarray:
+    def _obs_matrix(self, observations: dict[str, Any]) -> tuple[np.ndarray, FleetData]:
+        """The planner batch's observation rows (task observation, live, boat index) and the
+        fleet's state from a dict of controller observations."""
         if not isinstance(observations, dict):
             raise ValueError(
                 f"observations must be a dict agent -> observation, got "
@@ -445,18 +446,30 @@ class FleetPlanner(RightOfWay):
         unknown = set(observations) - set(self.agents)
         if unknown:
             raise ValueError(f"unknown agents {sorted(unknown)}; the env's: {self.agents}")
+        if not observations:
+            raise ValueError("observations must hold at least one agent's observation")
+        data: FleetData | None = None
         obs = np.zeros((self.K, self.n_obs + 2))
         for a, o in observations.items():
-            arr = np.asarray(o, dtype=np.float64)
+            if not isinstance(o, dict) or "task" not in o:
+                raise ValueError(
+                    f"observation of {a} must be construction_v0's controller observation (a "
+                    "dict with 'task' and the fleet's state: obs_mode='controller'), got "
+                    f"{type(o).__name__}"
+                )
+            arr = np.asarray(o["task"], dtype=np.float64)
             if arr.shape != (self.n_obs,) or not np.isfinite(arr).all():
                 raise ValueError(
                     f"observation of {a} must be {self.n_obs} finite numbers, got shape {arr.shape}"
                 )
+            if data is None:  # every agent's holds the same fleet state
+                data = fleet_data(o, self.K, self.M, self.hull_r0)
             i = self.agents.index(a)
             obs[i, : self.n_obs] = arr
-            obs[i, -2] = float(a in self.env.agents)  # an agent that just ended: no action
+        assert data is not None
+        obs[:, -2] = data.alive  # an agent that just ended: no action
         obs[:, -1] = np.arange(self.K)
-        return obs
+        return obs, data
 
     def predict(
         self,
@@ -466,10 +479,11 @@ class FleetPlanner(RightOfWay):
         deterministic: bool = True,
     ) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """SB3's ``predict`` over the fleet: ``({agent: action}, state)`` for the live agents
-        of ``observation`` (a dict agent -> observation); ``state`` as the last call returned
-        (``None``: the start of an episode); ``episode_start`` True resets it."""
+        of ``observation`` (a dict agent -> controller observation, ``obs_mode="controller"``);
+        ``state`` as the last call returned (``None``: the start of an episode);
+        ``episode_start`` True resets it. A function of its arguments."""
         del deterministic
-        obs = self._obs_matrix(observation)
+        obs, self._data = self._obs_matrix(observation)
         if state is None or bool(np.any(episode_start)):
             state = self.initial_state()
         state = np.array(state, dtype=np.float64)
@@ -482,9 +496,9 @@ class FleetPlanner(RightOfWay):
             self._assign(fleet)
         rows = state[:, _N_FLEET:]
         self._fleet, self._rows, self._res = fleet, rows, fleet[:, _RES]
-        for i in np.flatnonzero(~self.core.alive & (fleet[:, _BLOCK] >= 0)):
+        for i in np.flatnonzero(~self._data.alive & (fleet[:, _BLOCK] >= 0)):
             turn = fleet[i, _TURN]  # a boat lost at the wall: its slot goes to the next turn
-            if self.core.filled[self._slot_for(int(turn))] < 0:
+            if self._data.filled[self._slot_for(int(turn))] < 0:
                 fleet[i, _BLOCK] = fleet[i, _TURN] = -1.0
                 fleet[fleet[:, _TURN] > turn, _TURN] -= 1.0
         for i in np.flatnonzero(rows[:, _READY] == 0.0):  # a fresh row waits for the depot
@@ -502,15 +516,26 @@ class FleetPlanner(RightOfWay):
         actions, rows = self.driver.act(obs, rows)
         state[:, _N_FLEET:] = rows
         actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
-        live = self.env.agents
-        out = {a: actions[self.agents.index(a)] for a in observation if a in live}
+        alive = self._data.alive
+        out = {a: actions[i] for a in observation if alive[i := self.agents.index(a)]}
         return out, state
 
     def act(self, observations: dict[str, Any]) -> dict[str, np.ndarray]:
         """``{agent: action}`` for the live agents; the memory is kept here (a new episode:
-        :meth:`reset`, or observations of every agent with the core at ``t = 0``)."""
-        if self._state is not None and len(observations) == self.K and not self.core.t.any():
-            self._state = None
+        :meth:`reset`, or observations of every agent at ``t = 0``).
+
+        ``observations`` are the env's: controller observations, or on an env in the default
+        observation mode its task observations, completed with the same fleet state through
+        the env's public ``fleet_observation()``."""
+        if isinstance(observations, dict) and observations:
+            if not all(isinstance(o, dict) for o in observations.values()):
+                read = getattr(self.env, "fleet_observation", None)
+                fleet = (read or self.env.unwrapped.fleet_observation)()
+                observations = {a: {"task": o, **fleet} for a, o in observations.items()}
+            first = next(iter(observations.values()))
+            t = np.asarray(first.get("time_s", 1.0))
+            if self._state is not None and len(observations) == self.K and not np.any(t):
+                self._state = None
         actions, self._state = self.predict(observations, self._state)
         return actions
 

@@ -36,7 +36,7 @@ class RightOfWay:
 
     def _shape(self, i: int) -> np.ndarray:
         """Boat ``i``'s discs in its body frame (:func:`.traffic.boat_shape`)."""
-        c = self.core
+        c = self._data
         off = None
         if c.carried[i] >= 0:
             off = float(c.l[i]) + self.arm0 + self.half_w
@@ -49,7 +49,7 @@ class RightOfWay:
         lim = self.pool_half - self._reach(i) - 0.05
         shape = self._shape(i)
         now = traffic.clearance(traffic.place(shape, p[None]), wanted)
-        slots = self.core.slots[:, :2]
+        slots = self.slots[:, :2]
         near = min(float(np.hypot(*(slots - p[:2]).T).min()), self.structure_keep_m + 0.6)
         scored = []
         for step in (self.evade_m, 2.0 * self.evade_m):
@@ -72,7 +72,7 @@ class RightOfWay:
         to be done (the other boats and their waiting spots, the pickup poses of the free
         blocks, the preparation and contact poses of the open slots and their waiting spots,
         the blocks), in the pool; the most open point if none does."""
-        c, K = self.core, self.K
+        c, K = self._data, self.K
         r = float(c.radius[i])
         keep = []
         for k in range(K):
@@ -89,13 +89,13 @@ class RightOfWay:
             if c.carrier[j] < 0 and c.slot_of[j] < 0:  # not picked up yet
                 g = self._pick_goal(j, 0.0, self.prep)
                 keep.append((g[0], g[1], r))
-        for slot in c.slots:  # never beside the structure: a boat there can be walled in
+        for slot in self.slots:  # never beside the structure: a boat there can be walled in
             keep.append((slot[0], slot[1], self.structure_keep_m))
         for s_ in [t for t in range(self.M) if c.filled[t] < 0]:  # the open slots
             for g in (self._slot_goal(s_, 0.0, self.prep), self._slot_goal(s_, 0.0, 0.0),
                       self._head_wait(i, s_, 0.0)):  # fmt: skip
                 keep.append((g[0], g[1], r))
-            slot = c.slots[s_]  # and the block brought there, from its preparation pose on
+            slot = self.slots[s_]  # and the block brought there, from its preparation pose on
             along = np.array([math.cos(slot[2]), math.sin(slot[2])])
             for b in (slot[:2], slot[:2] + self.prep * along):
                 keep.append((b[0], b[1], self.block_r))
@@ -136,7 +136,7 @@ class RightOfWay:
         for k in by:
             gap = self._reach(i) + self._reach(k) + self.safety + 0.1
             for sign in (1.0, -1.0):
-                way = self.core.q[:2, k] + sign * gap * side
+                way = self._data.q[:2, k] + sign * gap * side
                 if (np.abs(way) <= lim).all():
                     out.append((np.r_[way, p[2]], speed, 1.0))
         return out
@@ -171,7 +171,7 @@ class RightOfWay:
     def _stopping(self, k: int, shape: np.ndarray, pose: np.ndarray) -> np.ndarray:
         """Boat ``k``'s discs from where it is to where it would be ``stop_s`` on at its present
         velocity: what it needs if it is told to hold now."""
-        q = self.core.q[:, k]
+        q = self._data.q[:, k]
         c, s = math.cos(q[2]), math.sin(q[2])
         v = np.array([c * q[3] - s * q[4], s * q[3] + c * q[4]])
         end = np.r_[pose[:2] + self.stop_s * v, pose[2] + self.stop_s * q[5]]
@@ -193,7 +193,7 @@ class RightOfWay:
         its way to step off its whole leg; a boat asked, or one that has held for ``stuck_s``,
         tries ``evade_m`` moves into open water instead (never while it touches a face: modes
         1, 5, 6). Rewrites ``plans`` in place."""
-        c, d = self.core, self.driver
+        c, d = self._data, self.driver
         K = self.K
         shapes = [self._shape(k) for k in range(K)]
         here = [traffic.place(shapes[k], poses[k][None]) for k in range(K)]

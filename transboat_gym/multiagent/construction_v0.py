@@ -13,10 +13,13 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from .._validate import reject_unknown
+from .._validate import as_float_array, reject_unknown
+from ..envs.spec import ObsMode, parse_obs_mode
 from ..tasks.bridge import BRIDGE_OBS
+from . import spec as fleet_spec
 from .core import ConstructionCore
 from .kernels import TERMS
+from .spec import EpisodeFigures
 
 __all__ = ["env", "parallel_env", "raw_env"]
 
@@ -49,14 +52,23 @@ class raw_env(ParallelEnv):
     1-4, (the expansion command), the magnet (on for ``> 0``).
 
     ## Observation Space
-    Per agent, ``Box`` float32: ``Bridge-v0``'s 18 entries (``tasks.bridge.BRIDGE_OBS``: the
-    target, the boat's velocities, the target block, roll/pitch (0), carrying, docked, the
-    fraction of slots filled, ``l``, magnet), the last action, then the nearest
-    ``n_near_boats`` other boats (present, ``dx, dy`` body frame [m], sin/cos of the yaw
-    difference, relative velocity ``du, dv`` body frame [m/s], their ``l`` [m]) and the nearest
-    ``n_near_blocks`` blocks other than its own (present, ``dx, dy``, sin/cos, carried, placed),
-    zero-padded. Picking, the target is the nearest free block's face; carrying, the nearest
-    fillable slot. Clipped to the bounds.
+    ``obs_mode="task"`` (the default): per agent, ``Box`` float32: ``Bridge-v0``'s 18 entries
+    (``tasks.bridge.BRIDGE_OBS``: the target, the boat's velocities, the target block,
+    roll/pitch (0), carrying, docked, the fraction of slots filled, ``l``, magnet), the last
+    action, then the nearest ``n_near_boats`` other boats (present, ``dx, dy`` body frame [m],
+    sin/cos of the yaw difference, relative velocity ``du, dv`` body frame [m/s], their ``l``
+    [m]) and the nearest ``n_near_blocks`` blocks other than its own (present, ``dx, dy``,
+    sin/cos, carried, placed), zero-padded. Picking, the target is the nearest free block's
+    face; carrying, the nearest fillable slot. Clipped to the bounds.
+
+    ``obs_mode="controller"``: per agent a ``Dict`` of that ``Box`` (``task``) and the fleet's
+    state (every body's ``q``, the boats' ``expansion``, ``alive``, ``carried``, the slots'
+    ``filled``, the boats' ``time_s``: ``multiagent.spec``), what a model-based fleet
+    controller (``baselines.FleetPlanner``) reads. The static rest (slots, block and docking
+    geometry, lever arm, pool, hull radius) is the env's ``boat_spec``
+    (``transboat_gym.envs.spec.BoatSpec``, ``task="construction"``, the structure in
+    ``geometry``). ``episode_figures()`` returns the episode's figures for every boat
+    (``multiagent.spec.EpisodeFigures``).
 
     ## Rewards
     ``reward = team + own``: the team's ``placement`` and ``placement_error`` (every agent gets
@@ -96,9 +108,11 @@ class raw_env(ParallelEnv):
         *,
         max_cycles: int = DEFAULT_MAX_CYCLES,
         render_mode: str | None = None,
+        obs_mode: Any = ObsMode.TASK,
         **options: Any,
     ) -> None:
         reject_unknown(options, _CORE_OPTIONS, "construction_v0 option")
+        self.obs_mode = parse_obs_mode(obs_mode)
         if render_mode is not None:
             raise ValueError(f"render_mode {render_mode!r} is not supported; valid ones: None")
         if (
@@ -115,9 +129,14 @@ class raw_env(ParallelEnv):
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         lo, hi = c.obs_low.astype(np.float32), c.obs_high.astype(np.float32)
-        self.observation_spaces = {
+        self.observation_spaces: dict[str, spaces.Space] = {
             a: spaces.Box(lo, hi, dtype=np.float32) for a in self.possible_agents
         }
+        if self.obs_mode is ObsMode.CONTROLLER:
+            self.observation_spaces = {
+                a: fleet_spec.controller_space(box, c.K, c.M)
+                for a, box in self.observation_spaces.items()
+            }
         self.action_spaces = {
             a: spaces.Box(-1.0, 1.0, shape=(c.n_act,), dtype=np.float32)
             for a in self.possible_agents
@@ -129,11 +148,13 @@ class raw_env(ParallelEnv):
             + tuple(f"block{k}_{n}" for k in range(c.n_near_blocks)
                     for n in ("present", "dx", "dy", "sin", "cos", "carried", "placed"))
         )  # fmt: skip
+        #: the static description of the boats and the structure (``multiagent.spec``)
+        self.boat_spec = fleet_spec.describe(c, self.obs_names, self.obs_mode)
         self._rng = np.random.default_rng()
         self._cycles = 0
         self._actions = np.zeros((c.K, c.n_act))
 
-    def observation_space(self, agent: str) -> spaces.Box:
+    def observation_space(self, agent: str) -> spaces.Space:
         return self.observation_spaces[agent]
 
     def action_space(self, agent: str) -> spaces.Box:
@@ -143,9 +164,10 @@ class raw_env(ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        q0 = self._reset_options(options)
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-        self.core.reset(self._rng)
+        self.core.reset(self._rng, q0)
         self._cycles = 0
         self.agents = list(self.possible_agents)
         return self._observations(), self._infos()
@@ -177,10 +199,10 @@ class raw_env(ParallelEnv):
         rewards = {ag: reward[index[ag]] for ag in live}
         terms = {ag: bool(done or wall_hit[index[ag]]) for ag in live}
         truncs = dict.fromkeys(live, trunc)
-        obs, infos = self._observations(), self._infos()
-        for ag in live:
+        for ag in live:  # before the observations: the controller mode's ``alive`` shows it
             if terms[ag] or trunc:
                 c.alive[self._index[ag]] = False
+        obs, infos = self._observations(), self._infos()
         self.agents = [ag for ag in live if not (terms[ag] or trunc)]
         return obs, rewards, terms, truncs, infos
 
@@ -194,10 +216,43 @@ class raw_env(ParallelEnv):
         """The global state: every lane's ``q`` [m, m, rad, m/s, m/s, rad/s], flattened."""
         return self.core.q.T.astype(np.float32).ravel()
 
+    def fleet_observation(self) -> dict[str, np.ndarray]:
+        """The fleet's entries of the controller observation now (``multiagent.spec``:
+        ``q``, ``expansion``, ``alive``, ``carried``, ``filled``, ``time_s``; copies), in
+        either observation mode."""
+        return fleet_spec.fleet_observation(self.core)
+
+    def episode_figures(self) -> EpisodeFigures:
+        """The episode's figures after the last step, for every boat (copies, read-only use:
+        ``time_s``, ``blocks_placed``, ``success``, ``energy_j``, ``boat_contact``)."""
+        return fleet_spec.episode_figures(self.core)
+
     # ------------------------------------------------------------------ helpers
-    def _observations(self) -> dict[str, np.ndarray]:
+    def _reset_options(self, options: dict[str, Any] | None) -> np.ndarray | None:
+        if options is None:
+            return None
+        if not isinstance(options, dict):
+            raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
+        # other keys are ignored, not rejected: PettingZoo's api checker passes its own
+        if options.get("q0") is None:
+            return None
+        q0 = as_float_array(options["q0"], "q0")
+        K = self.core.K
+        if q0.shape != (K, 6) or not np.isfinite(q0).all():
+            raise ValueError(
+                f"reset option q0 must be the boats' states, {K} rows of 6 finite numbers "
+                f"[x, y, psi, u, v, r], got shape {q0.shape}"
+            )
+        return q0
+
+    def _observations(self) -> dict[str, Any]:
         obs = self.core.obs.astype(np.float32)
-        return {ag: obs[self._index[ag]] for ag in self.agents}
+        if self.obs_mode is ObsMode.TASK:
+            return {ag: obs[self._index[ag]] for ag in self.agents}
+        return {
+            ag: {"task": obs[self._index[ag]], **fleet_spec.fleet_observation(self.core)}
+            for ag in self.agents
+        }
 
     def _infos(self) -> dict[str, dict[str, Any]]:
         c = self.core

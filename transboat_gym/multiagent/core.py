@@ -130,6 +130,7 @@ class ConstructionCore:
         self.quad = np.zeros((3, self.B))
         self.quad[:, K:] = np.array(self.block.quadratic())[:, None]
         self.radius = np.zeros(self.B)
+        self.hull_radius0 = _HULL_HALF0  # a boat's contact disc at l = 0 [m]
         self.half = np.array([self.block.length_m / 2, self.block.width_m / 2])
 
         B = self.B
@@ -185,9 +186,10 @@ class ConstructionCore:
                 )
 
     # ------------------------------------------------------------------ reset and step
-    def reset(self, rng: np.random.Generator) -> None:
+    def reset(self, rng: np.random.Generator, q0: np.ndarray | None = None) -> None:
         """Boats at their start spots (uniform noise, drawn boat by boat: x, y, psi), blocks
-        at rest in the depot, nothing carried or placed."""
+        at rest in the depot, nothing carried or placed. ``q0 (K, 6)`` [m, m, rad, m/s, m/s,
+        rad/s], if given, places the boats there instead (the noise is drawn all the same)."""
         d, K = self.design, self.K
         scale = np.array([d.start_noise_m, d.start_noise_m, d.start_noise_rad])
         self.q[:] = 0.0
@@ -195,6 +197,8 @@ class ConstructionCore:
             noise = rng.uniform(-1.0, 1.0, 3) * scale
             self.q[:2, i] = self.spots[i] + noise[:2]
             self.q[2, i] = d.start_heading_rad + noise[2]
+        if q0 is not None:
+            self.q[:, :K] = np.asarray(q0, dtype=np.float64).T
         self.q[:3, K:] = self.depot.T
         self.l[:] = self.boats.form.l_m
         self.coef[:K] = self._base
