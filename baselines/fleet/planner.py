@@ -50,30 +50,11 @@ from typing import Any
 
 import numpy as np
 
-from ..planners import Controller, _Planner, _wrap
+from ..algorithm1 import Algorithm1, BoatView, Mode
+from ..setpoint import Col, Controller, SetpointDriver, wrap_angle
 from .data import FleetData, fleet_data
 from .right_of_way import RightOfWay
-from .state import (
-    _ATT,
-    _BLOCK,
-    _DONE,
-    _EXIT,
-    _GOAL,
-    _MODE,
-    _N_FLEET,
-    _PARKED,
-    _PSI,
-    _RANK,
-    _READY,
-    _RES,
-    _STUCK,
-    _STUCK_BY,
-    _TIMER,
-    _TURN,
-    _TURN_OUT,
-    _WAIT_DEPOT,
-    _WAIT_HEAD,
-)  # fmt: skip
+from .state import RANK, FleetCol, FleetMode
 
 __all__ = ["FleetPlanner"]
 
@@ -82,12 +63,21 @@ _OPTIONS = (
 )  # fmt: skip
 
 
-class _FleetDriver(_Planner):
-    """The planners' setpoint and controller over the fleet's rows; ``pose`` and ``plan`` read
-    the fleet (the boat's index is the last column of the observation row it gets)."""
+class FleetDriver(Algorithm1, SetpointDriver):
+    """Algorithm 1 (:mod:`baselines.algorithm1`) and the planners' setpoint and controller
+    over the fleet's rows, with the fleet's modes (:class:`~.state.FleetMode`) around it: its
+    checks before the modes (:meth:`before`), its own modes (:meth:`extension`) and its
+    geometry, from the true poses of the boats and blocks (:class:`~.data.FleetData`). The
+    boat's index is the last column of the observation row it gets; ``pose`` and ``plan``
+    read the fleet's state and the plans :class:`FleetPlanner` settled this step."""
 
     task = "bridge"
     task_name = "construction"
+    latch_at_prep = False
+    carrying_modes = (
+        Mode.BACK_OFF_WITH_BLOCK, FleetMode.LEAVE_DEPOT, Mode.TURN, FleetMode.WAIT_HEAD,
+        Mode.ASSEMBLY_PREP,
+    )  # fmt: skip
 
     def __init__(self, fleet: FleetPlanner, spec: Any, controller: Any, **options: Any) -> None:
         from transboat_gym.envs.spec import ObsMode
@@ -103,14 +93,109 @@ class _FleetDriver(_Planner):
         self.ix = ix
         self.i_nu = [ix["u"], ix["v"], ix["r"]]
         self.i_l = ix["l"]
+        self.prep = fleet.prep
 
     def pose(self, o: np.ndarray, row: np.ndarray) -> tuple[float, float, float]:
         q = self.fleet._data.q
         i = int(o[-1])
-        return float(q[0, i]), float(q[1, i]), float(_wrap(q[2, i]))
+        return float(q[0, i]), float(q[1, i]), float(wrap_angle(q[2, i]))
 
     def plan(self, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> tuple[Any, ...]:
         return self.fleet._plans[int(o[-1])]
+
+    def mode_step(self, i: int, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> Any:
+        """Advance boat ``i``'s ``row`` (observation row ``o``, pose ``p``); its plan."""
+        ix, l = self.ix, float(o[self.ix["l"]])
+        view = BoatView(
+            i=i, o=o, l=l, lo=l, hi=l, nu=o[self.i_nu], carrying=bool(o[ix["carrying"]] > 0.5),
+            docked=o[ix["docked"]], last=False,
+        )  # fmt: skip
+        return self.advance(view, row, p)
+
+    # ------------------------------------------------------------------ the fleet's modes
+    def before(self, v: BoatView, row: np.ndarray, p: np.ndarray) -> tuple[Any, ...] | None:
+        f, c, fleet, i = self.fleet, self.fleet._data, self.fleet._fleet, v.i
+        if v.o[-2] < 0.5 or not c.alive[i]:  # not a live agent (or boat): nothing to do
+            return None, 0.0, False, v.l
+        if c.success:
+            return None, 0.0, False, v.l
+        mode, j = int(row[Col.MODE]), int(fleet[i, FleetCol.BLOCK])
+        if mode == FleetMode.PARKED:  # no block left: stay put (and step aside if asked)
+            if j < 0 and not f._claim(i, fleet):
+                return row[Col.GOAL].copy(), self.cruise, False, v.l
+            return self._go(v, row, p, FleetMode.WAIT_DEPOT, f._wait_spot(i, p))
+        if j < 0:
+            return self._go(v, row, p, FleetMode.PARKED, f._wait_spot(i, p))
+        if mode == FleetMode.WAIT_DEPOT:
+            if f._depot_next(i):
+                return self._go(v, row, p, Mode.PICKUP_PREP, np.zeros(3))
+            return row[Col.GOAL].copy(), self.cruise, False, v.l  # its waiting spot
+        if mode == Mode.PICKUP_PREP and (
+            (c.carrier[j] >= 0 and c.carrier[j] != i) or c.slot_of[j] >= 0
+        ):  # its block is gone: pick anew
+            fleet[i, FleetCol.BLOCK] = -1
+            return self._go(v, row, p, FleetMode.PARKED, f._wait_spot(i, p))
+        return None
+
+    def extension(self, mode: int, v: BoatView, row: np.ndarray, p: np.ndarray) -> Any:
+        f = self.fleet
+        if mode == FleetMode.LEAVE_DEPOT:
+            goal = row[Col.GOAL]
+            if self.reached(row, p, goal, v.nu, 0.08, 0.15):  # out: now turn
+                turn = np.r_[p[:2], self.assembly_goal(v, v.l, 0.0)[2]]
+                return self._go(v, row, p, Mode.TURN, turn)
+            return goal, self.cruise, True, v.l
+        if mode == FleetMode.WAIT_HEAD:
+            if f._head_ready(v.i):
+                return self._go(v, row, p, Mode.ASSEMBLY_PREP)
+            return f._head_wait(v.i, self._slot(v), v.l), self.cruise, True, v.l
+        if mode == FleetMode.EXIT:  # clear of the structure's head, then the next block
+            goal = row[Col.GOAL]
+            if self.reached(row, p, goal, v.nu, 0.1, 0.2):
+                f._fleet[v.i, FleetCol.BLOCK] = -1
+                return self._go(v, row, p, FleetMode.PARKED, f._wait_spot(v.i, p))
+            return goal, self.cruise, False, v.l
+        return super().extension(mode, v, row, p)
+
+    # ------------------------------------------------------------------ Algorithm 1's hooks
+    def _slot(self, v: BoatView) -> int:
+        return self.fleet._slot_for(int(self.fleet._fleet[v.i, FleetCol.TURN]))
+
+    def pickup_goal(self, v: BoatView, l: float, back_m: float) -> np.ndarray:
+        return self.fleet._pick_goal(int(self.fleet._fleet[v.i, FleetCol.BLOCK]), l, back_m)
+
+    def assembly_goal(self, v: BoatView, l: float, beyond_m: float) -> np.ndarray:
+        return self.fleet._slot_goal(self._slot(v), l, beyond_m)
+
+    def passed_face(self, v: BoatView, p: np.ndarray, goal: np.ndarray) -> bool:
+        psi = goal[2] + math.pi / 2
+        n = np.array([-math.sin(psi), math.cos(psi)])
+        face = self.pickup_goal(v, -self.fleet.arm0, 0.0)[:2]  # the face itself
+        arm = v.l + self.fleet.arm0
+        tip = p[:2] + arm * np.array([math.cos(p[2]), math.sin(p[2])])
+        return float(np.dot(tip - face, n)) < -0.02
+
+    def on_pickup(self, v: BoatView) -> None:
+        self.fleet._fleet[v.i, FleetCol.BLOCK] = int(self.fleet._data.carried[v.i])
+
+    def lost(self, v: BoatView, row: np.ndarray, p: np.ndarray) -> tuple[int, Any]:
+        return FleetMode.WAIT_DEPOT, self.fleet._wait_spot(v.i, p)  # fetch it again
+
+    def after_block_back_off(self, v: BoatView, row: np.ndarray, p: np.ndarray) -> tuple:
+        # out of the depot first, then turn: clear of the neighbouring blocks
+        out = p[:2] - self.fleet.depot_exit_m * np.array([math.cos(p[2]), math.sin(p[2])])
+        return FleetMode.LEAVE_DEPOT, np.r_[out, p[2]]
+
+    def after_turn(self, v: BoatView, row: np.ndarray, p: np.ndarray) -> tuple[int, Any]:
+        return FleetMode.WAIT_HEAD, None
+
+    def after_back_off(self, v: BoatView, row: np.ndarray, p: np.ndarray) -> tuple[int, Any]:
+        fleet = self.fleet._fleet
+        fleet[v.i, FleetCol.DONE] = fleet[:, FleetCol.DONE].max() + 1
+        slot = self.fleet.slots[self._slot(v)]
+        back = np.array([math.cos(p[2]), math.sin(p[2])])
+        along = np.array([math.cos(slot[2]), math.sin(slot[2])])
+        return FleetMode.EXIT, np.r_[p[:2] - self.fleet.exit_m * (back + 0.5 * along), p[2]]
 
 
 class FleetPlanner(RightOfWay):
@@ -167,8 +252,6 @@ class FleetPlanner(RightOfWay):
         if isinstance(working, bool) or not isinstance(working, (int, np.integer)) or working < 1:
             raise ValueError(f"max_working must be a positive integer, got {working!r}")
         self.max_working = min(int(working), self.K)
-        self.driver = _FleetDriver(self, spec, controller, **options)
-        self.controller = self.driver.controller
         docking, block = geometry["docking"], geometry["block"]
         self.n_obs = spec.n_obs
         self.slots = np.array(geometry["slots"])
@@ -178,21 +261,23 @@ class FleetPlanner(RightOfWay):
         self.half_w = float(block.width_m / 2)
         self.block_r = 0.5 * math.hypot(block.length_m, block.width_m)
         self.pool_half = float(geometry["pool_half_size_m"])
+        self.driver = FleetDriver(self, spec, controller, **options)
+        self.controller = self.driver.controller
         self.horizon_s, self.evade_m, self.block_margin = 3.0, 0.5, 0.05
         self.depot_exit_m, self.depot_wait_m, self.depot_gap = 0.5, 1.0, 1.5
         self.head_wait_m, self.exit_m = (0.8, 1.0), 0.6
         self.stop_s, self.stuck_s, self.wait_clearance = 1.0, 5.0, 0.2
         self.structure_keep_m = 0.5
         self.segment_s, self.renew_s, self.aside_s = 3.0, 1.5, 6.0
-        self.state_width = _N_FLEET + self.driver.state_width
+        self.state_width = FleetCol.WIDTH + self.driver.state_width
         self._state: np.ndarray | None = None
         self._grants: dict[str, int] = {}
 
     # ------------------------------------------------------------------ memory
     def initial_state(self) -> np.ndarray:
         s = np.zeros((self.K, self.state_width))
-        s[:, _BLOCK], s[:, _TURN], s[:, _DONE] = -1.0, -1.0, -1.0
-        s[:, _RES], s[:, _STUCK], s[:, _STUCK_BY] = np.nan, 0.0, 0.0
+        s[:, FleetCol.BLOCK], s[:, FleetCol.TURN], s[:, FleetCol.DONE] = -1.0, -1.0, -1.0
+        s[:, FleetCol.RES], s[:, FleetCol.STUCK], s[:, FleetCol.STUCK_BY] = np.nan, 0.0, 0.0
         return s
 
     def reset(self) -> None:
@@ -207,13 +292,13 @@ class FleetPlanner(RightOfWay):
         psi = float(q[2, b])
         n = np.array([-math.sin(psi), math.cos(psi)])
         face = q[:2, b] + self.half_w * n
-        return np.r_[face + (l + self.arm0 + back_m) * n, _wrap(psi - math.pi / 2)]
+        return np.r_[face + (l + self.arm0 + back_m) * n, wrap_angle(psi - math.pi / 2)]
 
     def _slot_goal(self, s: int, l: float, beyond_m: float) -> np.ndarray:
         """The boat's pose that puts its block ``beyond_m`` past slot ``s`` along the row (as
         :meth:`BridgePlanner._slot_goal`)."""
         slot = self.slots[s]
-        psi = float(_wrap(slot[2] - math.pi / 2))
+        psi = float(wrap_angle(slot[2] - math.pi / 2))
         d = l + self.arm0 + self.half_w
         bx = slot[0] + beyond_m * math.cos(slot[2])
         by = slot[1] + beyond_m * math.sin(slot[2])
@@ -254,13 +339,13 @@ class FleetPlanner(RightOfWay):
         rows, cols = linear_sum_assignment(cost)
         order = np.argsort(cost[rows, cols], kind="stable")
         for turn, m in enumerate(order[: self.max_working]):
-            fleet[rows[m], _BLOCK] = free[cols[m]]
-            fleet[rows[m], _TURN] = turn
+            fleet[rows[m], FleetCol.BLOCK] = free[cols[m]]
+            fleet[rows[m], FleetCol.TURN] = turn
 
     def _claim(self, i: int, fleet: np.ndarray) -> bool:
         """Boat ``i`` takes the nearest free block nobody has claimed (greedy); False: none."""
         c = self._data
-        taken = {int(b) for b in fleet[:, _BLOCK] if b >= 0}
+        taken = {int(b) for b in fleet[:, FleetCol.BLOCK] if b >= 0}
         if len(taken) >= self.max_working:  # enough boats at work: it stays parked
             return False
         best, bj = math.inf, -1
@@ -273,8 +358,8 @@ class FleetPlanner(RightOfWay):
                 best, bj = d, j
         if bj < 0:
             return False
-        fleet[i, _BLOCK] = bj
-        fleet[i, _TURN] = fleet[:, _TURN].max() + 1
+        fleet[i, FleetCol.BLOCK] = bj
+        fleet[i, FleetCol.TURN] = fleet[:, FleetCol.TURN].max() + 1
         return True
 
     def _slot_for(self, turn: int) -> int:
@@ -282,23 +367,25 @@ class FleetPlanner(RightOfWay):
 
     def _head_ready(self, i: int) -> bool:
         """Every slot before boat ``i``'s is filled (the row grows from its anchored end)."""
-        s = self._slot_for(int(self._fleet[i, _TURN]))
+        s = self._slot_for(int(self._fleet[i, FleetCol.TURN]))
         return all(self._data.filled[t] >= 0 for t in range(s))
 
     def _depot_next(self, i: int) -> bool:
         """Boat ``i`` has the lowest turn of the boats waiting for the depot, and no boat is
         going for a block within ``depot_gap`` of its own."""
         fleet, rows, c = self._fleet, self._rows, self._data
-        mine = fleet[i, _TURN]
-        here = c.q[:2, self.K + int(fleet[i, _BLOCK])]
+        mine = fleet[i, FleetCol.TURN]
+        here = c.q[:2, self.K + int(fleet[i, FleetCol.BLOCK])]
         for k in range(self.K):
             if k == i:
                 continue
-            mode = int(rows[k, _MODE])
-            if mode == _WAIT_DEPOT and 0 <= fleet[k, _TURN] < mine:
+            mode = int(rows[k, Col.MODE])
+            if mode == FleetMode.WAIT_DEPOT and 0 <= fleet[k, FleetCol.TURN] < mine:
                 return False
-            if mode in (0, 1) and fleet[k, _BLOCK] >= 0:  # going for a block near its own
-                there = c.q[:2, self.K + int(fleet[k, _BLOCK])]
+            if (
+                mode in (Mode.PICKUP_PREP, Mode.PICKUP_APPROACH) and fleet[k, FleetCol.BLOCK] >= 0
+            ):  # going for a block near its own
+                there = c.q[:2, self.K + int(fleet[k, FleetCol.BLOCK])]
                 if math.hypot(*(here - there)) < self.depot_gap:
                     return False
         return True
@@ -306,133 +393,12 @@ class FleetPlanner(RightOfWay):
     def _priority(self, k: int) -> tuple[int, int, int]:
         """Lower is first: boats at the structure, then carrying, then picking up, then
         waiting for the depot, then without work; by turn within each."""
-        mode = int(self._rows[k, _MODE])
-        turn = int(self._fleet[k, _TURN])
-        if self._fleet[k, _BLOCK] < 0 or mode == _PARKED or turn < 0:
+        mode = int(self._rows[k, Col.MODE])
+        turn = int(self._fleet[k, FleetCol.TURN])
+        if self._fleet[k, FleetCol.BLOCK] < 0 or mode == FleetMode.PARKED or turn < 0:
             return (4, 0, k)
-        rank = _RANK.get(mode, 3)
+        rank = RANK.get(mode, 3)
         return (rank, turn, k)
-
-    # ------------------------------------------------------------------ modes
-    def _mode_step(self, i: int, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> Any:
-        d, c, fleet = self.driver, self._data, self._fleet
-        ix, l = d.ix, float(o[d.ix["l"]])
-        if o[-2] < 0.5 or not c.alive[i]:  # not a live agent (or boat): nothing to do
-            return None, 0.0, False, l
-        mode, t = int(row[_MODE]), row[_TIMER] * d.dt
-        nu = o[d.i_nu]
-        carrying = o[ix["carrying"]] > 0.5
-        if c.success:
-            return None, 0.0, False, l
-        j = int(fleet[i, _BLOCK])
-        if mode == _PARKED:  # no block left: stay put (and step aside for anyone who asks)
-            if j < 0 and not self._claim(i, fleet):
-                return row[_GOAL : _GOAL + 3].copy(), d.cruise, False, l
-            d.enter(row, _WAIT_DEPOT, p, self._wait_spot(i, p))
-            return self._mode_step(i, o, row, p)
-        if j < 0:
-            d.enter(row, _PARKED, p, self._wait_spot(i, p))
-            return self._mode_step(i, o, row, p)
-        if mode == _WAIT_DEPOT:
-            if self._depot_next(i):
-                d.enter(row, 0, p, np.zeros(3))
-                return self._mode_step(i, o, row, p)
-            return row[_GOAL : _GOAL + 3].copy(), d.cruise, False, l  # its waiting spot
-        if mode == 0:
-            if (c.carrier[j] >= 0 and c.carrier[j] != i) or c.slot_of[j] >= 0:  # gone: pick anew
-                fleet[i, _BLOCK] = -1
-                d.enter(row, _PARKED, p, self._wait_spot(i, p))
-                return self._mode_step(i, o, row, p)
-            goal = self._pick_goal(j, l, self.prep)
-            if d.reached(row, p, goal, nu):
-                d.enter(row, 1, p)
-                return self._mode_step(i, o, row, p)
-            return goal, d.cruise, bool(d.reached(row, p, goal, nu, 0.1, 0.2)), l
-        if mode == 1:
-            if carrying:
-                fleet[i, _BLOCK] = j = int(c.carried[i])  # the block the magnet took
-                d.enter(row, 2, p, self._pick_goal(j, l, self.prep))
-                return self._mode_step(i, o, row, p)
-            goal = self._pick_goal(j, l, 0.0)
-            psi = goal[2] + math.pi / 2
-            n = np.array([-math.sin(psi), math.cos(psi)])
-            face = self._pick_goal(j, -self.arm0, 0.0)[:2]  # the face itself
-            tip = p[:2] + (l + self.arm0) * np.array([math.cos(p[2]), math.sin(p[2])])
-            passed = float(np.dot(tip - face, n)) < -0.02
-            if t > 30.0 or passed:
-                row[_ATT] += 1.0
-                d.enter(row, 0, p, np.zeros(3))
-                return self._mode_step(i, o, row, p)
-            return goal, d.approach, True, l
-        if not carrying and mode in (2, 3, _TURN_OUT, _WAIT_HEAD, 4):  # lost it: fetch it again
-            d.enter(row, _WAIT_DEPOT, p, self._wait_spot(i, p))
-            return self._mode_step(i, o, row, p)
-        s = self._slot_for(int(fleet[i, _TURN]))
-        if mode == 2:
-            goal = row[_GOAL : _GOAL + 3].copy()
-            if d.reached(row, p, goal, nu, 0.06, 0.15):
-                # out of the depot first, then turn: clear of the neighbouring blocks
-                out = p[:2] - self.depot_exit_m * np.array([math.cos(p[2]), math.sin(p[2])])
-                d.enter(row, 3, p, np.r_[out, p[2]])
-                return self._mode_step(i, o, row, p)
-            return goal, min(2.0 * d.approach, d.cruise), True, l
-        if mode == 3:
-            goal = row[_GOAL : _GOAL + 3]
-            if d.reached(row, p, goal, nu, 0.08, 0.15):
-                d.enter(row, _TURN_OUT, p, np.r_[p[:2], self._slot_goal(s, l, 0.0)[2]])
-                return self._mode_step(i, o, row, p)
-            return goal, d.cruise, True, l
-        if mode == _TURN_OUT:
-            goal = row[_GOAL : _GOAL + 3]
-            if d.reached(row, p, goal, nu, 0.08, 0.08):
-                d.enter(row, _WAIT_HEAD, p)
-                return self._mode_step(i, o, row, p)
-            return goal, d.cruise, True, l
-        if mode == _WAIT_HEAD:
-            if self._head_ready(i):
-                d.enter(row, 4, p)
-                return self._mode_step(i, o, row, p)
-            return self._head_wait(i, s, l), d.cruise, True, l
-        if mode == 4:
-            goal = self._slot_goal(s, l, self.prep)
-            if d.reached(row, p, goal, nu):
-                d.enter(row, 5, p)
-                return self._mode_step(i, o, row, p)
-            return goal, d.cruise, True, l
-        if mode == 5:
-            if o[ix["docked"]] > 0.5:
-                d.enter(row, 6, p)
-                return self._mode_step(i, o, row, p)
-            if not carrying:
-                d.enter(row, _WAIT_DEPOT, p, self._wait_spot(i, p))
-                return self._mode_step(i, o, row, p)
-            if t > 40.0:
-                d.enter(row, 4, p)
-                return self._mode_step(i, o, row, p)
-            return self._slot_goal(s, l, 0.0), d.approach, True, l
-        if mode == 6:
-            if o[ix["docked"]] < 0.5 and t >= 1.0:
-                back = np.r_[p[:2] - self.prep * np.array([math.cos(p[2]), math.sin(p[2])]), p[2]]
-                d.enter(row, 7, p, back)
-                return self._mode_step(i, o, row, p)
-            return None, 0.0, False, l
-        if mode == 7:
-            goal = row[_GOAL : _GOAL + 3]
-            if d.reached(row, p, goal, nu, 0.08, 0.15):
-                fleet[i, _DONE] = fleet[:, _DONE].max() + 1
-                slot = self.slots[s]
-                back = np.array([math.cos(p[2]), math.sin(p[2])])
-                along = np.array([math.cos(slot[2]), math.sin(slot[2])])
-                d.enter(row, _EXIT, p, np.r_[p[:2] - self.exit_m * (back + 0.5 * along), p[2]])
-                return self._mode_step(i, o, row, p)
-            return goal, min(3.0 * d.approach, d.cruise), False, l
-        # _EXIT: clear of the structure's head for the next boat, then the next block
-        goal = row[_GOAL : _GOAL + 3]
-        if d.reached(row, p, goal, nu, 0.1, 0.2):
-            fleet[i, _BLOCK] = -1
-            d.enter(row, _PARKED, p, self._wait_spot(i, p))
-            return self._mode_step(i, o, row, p)
-        return goal, d.cruise, False, l
 
     # ------------------------------------------------------------------ policy
     def _obs_matrix(self, observations: dict[str, Any]) -> tuple[np.ndarray, FleetData]:
@@ -491,30 +457,32 @@ class FleetPlanner(RightOfWay):
             raise ValueError(
                 f"state must have shape ({self.K}, {self.state_width}), got {state.shape}"
             )
-        fleet = state[:, :_N_FLEET]
-        if (fleet[:, _TURN] < 0).all():
+        fleet = state[:, : FleetCol.WIDTH]
+        if (fleet[:, FleetCol.TURN] < 0).all():
             self._assign(fleet)
-        rows = state[:, _N_FLEET:]
-        self._fleet, self._rows, self._res = fleet, rows, fleet[:, _RES]
-        for i in np.flatnonzero(~self._data.alive & (fleet[:, _BLOCK] >= 0)):
-            turn = fleet[i, _TURN]  # a boat lost at the wall: its slot goes to the next turn
+        rows = state[:, FleetCol.WIDTH :]
+        self._fleet, self._rows, self._res = fleet, rows, fleet[:, FleetCol.RES]
+        for i in np.flatnonzero(~self._data.alive & (fleet[:, FleetCol.BLOCK] >= 0)):
+            turn = fleet[
+                i, FleetCol.TURN
+            ]  # a boat lost at the wall: its slot goes to the next turn
             if self._data.filled[self._slot_for(int(turn))] < 0:
-                fleet[i, _BLOCK] = fleet[i, _TURN] = -1.0
-                fleet[fleet[:, _TURN] > turn, _TURN] -= 1.0
-        for i in np.flatnonzero(rows[:, _READY] == 0.0):  # a fresh row waits for the depot
+                fleet[i, FleetCol.BLOCK] = fleet[i, FleetCol.TURN] = -1.0
+                fleet[fleet[:, FleetCol.TURN] > turn, FleetCol.TURN] -= 1.0
+        for i in np.flatnonzero(rows[:, Col.READY] == 0.0):  # a fresh row waits for the depot
             p = np.array(self.driver.pose(obs[i], rows[i]))
-            rows[i, _READY], rows[i, _PSI] = 1.0, p[2]
-            self.driver.enter(rows[i], _WAIT_DEPOT, p, self._wait_spot(i, p))
+            rows[i, Col.READY], rows[i, Col.PSI] = 1.0, p[2]
+            self.driver.enter(rows[i], FleetMode.WAIT_DEPOT, p, self._wait_spot(i, p))
         poses = np.zeros((self.K, 3))
         plans: list[tuple[Any, ...]] = []
         for i in range(self.K):  # every boat's mode step first, then the right of way
             poses[i] = self.driver.pose(obs[i], rows[i])
-            rows[i, _PSI] = poses[i, 2]
-            plans.append(self._mode_step(i, obs[i], rows[i], poses[i]))
+            rows[i, Col.PSI] = poses[i, 2]
+            plans.append(self.driver.mode_step(i, obs[i], rows[i], poses[i]))
         self._arbitrate(poses, plans)
         self._plans = plans
         actions, rows = self.driver.act(obs, rows)
-        state[:, _N_FLEET:] = rows
+        state[:, FleetCol.WIDTH :] = rows
         actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
         alive = self._data.alive
         out = {a: actions[i] for a in observation if alive[i := self.agents.index(a)]}

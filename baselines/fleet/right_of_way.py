@@ -15,20 +15,13 @@ from typing import Any
 import numpy as np
 
 from .. import traffic
-from ..planners import _wrap
-from .state import (
-    _BLOCK,
-    _GOAL,
-    _MODE,
-    _PARKED,
-    _READY,
-    _STUCK,
-    _STUCK_BY,
-    _WAIT_DEPOT,
-    _same,
-)
+from ..algorithm1 import FACE_MODES, Mode
+from ..setpoint import Col, wrap_angle
+from .state import FleetCol, FleetMode, ResCol, blocked_by, same_pose, set_blocked_by
 
 __all__ = ["RightOfWay"]
+
+_WAITING = (FleetMode.WAIT_DEPOT, FleetMode.PARKED)
 
 
 class RightOfWay:
@@ -78,8 +71,10 @@ class RightOfWay:
         for k in range(K):
             if k != i:
                 keep.append((c.q[0, k], c.q[1, k], self._reach(k)))
-                if int(self._rows[k, _MODE]) in (_WAIT_DEPOT, _PARKED) and self._rows[k, _READY]:
-                    keep.append((self._rows[k, _GOAL], self._rows[k, _GOAL + 1], r))
+                waiting = int(self._rows[k, Col.MODE]) in _WAITING
+                if waiting and self._rows[k, Col.READY]:
+                    spot = self._rows[k, Col.GOAL]
+                    keep.append((spot[0], spot[1], r))
         for j in range(self.M):  # every block not carried: the depot and the structure
             if c.carrier[j] < 0:
                 keep.append(
@@ -113,7 +108,7 @@ class RightOfWay:
         )
         gap = (gap - keep_arr[None, :, 2] - r).min(axis=1)
         ok = cand[gap >= self.wait_clearance]
-        j = int(self._fleet[i, _BLOCK])
+        j = int(self._fleet[i, FleetCol.BLOCK])
         if not len(ok) or j < 0:  # the pool is full, or it parks for good: the most open water
             return np.r_[cand[np.argmax(gap)], p[2]]
         target = self._pick_goal(j, 0.0, self.prep + self.depot_wait_m)[:2] if j >= 0 else p[:2]
@@ -198,7 +193,7 @@ class RightOfWay:
         shapes = [self._shape(k) for k in range(K)]
         here = [traffic.place(shapes[k], poses[k][None]) for k in range(K)]
         stop = [self._stopping(k, shapes[k], poses[k]) for k in range(K)]
-        res, stuck = self._res, self._fleet[:, _STUCK]
+        res, stuck = self._res, self._fleet[:, FleetCol.STUCK]
 
         def leg(k: int, end: np.ndarray, speed: float) -> np.ndarray:
             return traffic.place(shapes[k], traffic.sweep(poses[k], end, speed, d.turn_rate,
@@ -206,8 +201,10 @@ class RightOfWay:
 
         claims: dict[int, np.ndarray] = {}
         for k in range(K):  # the reservations standing from the last step
-            if not np.isnan(res[k, 0]):
-                claims[k] = np.concatenate([stop[k], leg(k, res[k, 3:6], res[k, 6])])
+            if not np.isnan(res[k, ResCol.GOAL_X]):
+                claims[k] = np.concatenate(
+                    [stop[k], leg(k, res[k, ResCol.END], res[k, ResCol.SPEED])]
+                )
             else:
                 claims[k] = stop[k]
         evade: dict[int, list[np.ndarray]] = {}
@@ -222,55 +219,56 @@ class RightOfWay:
                 claims[i] = stop[i]
                 continue
             goal = np.asarray(goal, dtype=np.float64)
-            mode = int(self._rows[i, _MODE])
+            mode = int(self._rows[i, Col.MODE])
             # the free blocks are obstacles too (a nudged depot block may turn its face to the
             # wall), but for the one the boat is picking up
-            mine_j = int(self._fleet[i, _BLOCK]) if mode in (0, 1) else -1
+            picking = mode in (Mode.PICKUP_PREP, Mode.PICKUP_APPROACH)
+            mine_j = int(self._fleet[i, FleetCol.BLOCK]) if picking else -1
             obstacles = blocks[[j != mine_j for j in free]] if free else blocks
             others = {k: v for k, v in claims.items() if k != i}
-            aside = not np.isnan(res[i, 0]) and res[i, 7] > 0.5
+            aside = not np.isnan(res[i, ResCol.GOAL_X]) and res[i, ResCol.ASIDE] > 0.5
             if aside:
-                res[i, 7] += 1.0
+                res[i, ResCol.ASIDE] += 1.0
                 # stepped aside (or gave up on it: a step aside is short): back to work
-                if _same(poses[i], res[i, :3], 0.1, 0.2) or res[i, 7] * d.dt > self.aside_s:
-                    res[i, :8], aside = np.nan, False
-                    if mode in (_WAIT_DEPOT, _PARKED):  # a new waiting spot, clear of the work
+                back = same_pose(poses[i], res[i, ResCol.GOAL], 0.1, 0.2)
+                if back or res[i, ResCol.ASIDE] * d.dt > self.aside_s:
+                    res[i, ResCol.TRIP], aside = np.nan, False
+                    if mode in _WAITING:  # a new waiting spot, clear of the work
                         goal = self._wait_spot(i, poses[i])
-                        self._rows[i, _GOAL : _GOAL + 3] = goal
-            if aside and mode not in (1, 5, 6):
-                goal, speed = res[i, :3].copy(), res[i, 6]
-            kept = not np.isnan(res[i, 0]) and _same(res[i, :3], goal)
+                        self._rows[i, Col.GOAL] = goal
+            if aside and mode not in FACE_MODES:
+                goal, speed = res[i, ResCol.GOAL].copy(), res[i, ResCol.SPEED]
+            kept = not np.isnan(res[i, ResCol.GOAL_X]) and same_pose(res[i, ResCol.GOAL], goal)
             if kept and i in evade and self._standing(i, poses[i]):
                 kept = False  # asked to make room while it stands: it steps aside
             if kept:
-                end = res[i, 3:6]
+                end = res[i, ResCol.END]
                 left = max(math.hypot(*(end[:2] - poses[i, :2])) / speed,
-                           abs(_wrap(end[2] - poses[i, 2])) / d.turn_rate)  # fmt: skip
-                if left < self.renew_s and not _same(end, goal):
+                           abs(wrap_angle(end[2] - poses[i, 2])) / d.turn_rate)  # fmt: skip
+                if left < self.renew_s and not same_pose(end, goal):
                     new = self._segment(poses[i], goal, speed)
                     mine = leg(i, new, speed)
                     if not self._blockers(i, mine, here, others, obstacles):
-                        res[i, 3:6], end = new, new
-                    elif _same(end, poses[i], 0.05, 0.05):
+                        res[i, ResCol.END], end = new, new
+                    elif same_pose(end, poses[i], 0.05, 0.05):
                         kept = False  # at the end of its stretch and not renewed: ask again
             if kept:
-                if _same(end, goal) and not aside:  # the last stretch: the live goal
-                    end = res[i, 3:6] = res[i, :3] = goal
+                if same_pose(end, goal) and not aside:  # the last stretch: the live goal
+                    end = res[i, ResCol.END] = res[i, ResCol.GOAL] = goal
                 claims[i] = np.concatenate([stop[i], leg(i, end, speed)])
                 plans[i] = (end.copy(), speed, magnet, l_cmd)
                 stuck[i] = 0.0
                 continue
             tries = [(goal, speed, 0.0)]
-            if mode not in (1, 5, 6):
+            if mode not in FACE_MODES:
                 if i in evade:
                     wanted = np.concatenate(evade[i])
                     tries = [(g, d.cruise, 1.0) for g in self._evade_goals(i, poses[i], wanted)]
-                    if mode in (_WAIT_DEPOT, _PARKED):  # or a new waiting spot off the wish
+                    if mode in _WAITING:  # or a new waiting spot off the wish
                         spot = self._wait_spot(i, poses[i], wanted)
                         tries.insert(0, (spot, d.cruise, -1.0))
                 elif stuck[i] * d.dt > self.stuck_s:
-                    mask = int(self._fleet[i, _STUCK_BY])
-                    by = [k for k in range(K) if mask >> k & 1]
+                    by = blocked_by(self._fleet[i], K)
                     tries += self._detours(i, poses[i], goal, by, d.cruise)
                     if by:
                         wanted = np.concatenate([claims[k] for k in by])
@@ -292,25 +290,26 @@ class RightOfWay:
                 mine = leg(i, end, v)
                 found = self._blockers(i, mine, here, others, obstacles)
                 if not found:
-                    if _same(end, g):
+                    if same_pose(end, g):
                         end = g
                     if side < 0:  # its new waiting spot
-                        self._rows[i, _GOAL : _GOAL + 3], side = g, 0.0
-                    res[i, :3], res[i, 3:6], res[i, 6], res[i, 7] = g, end, v, side
-                    res[i, 8:11] = np.nan
+                        self._rows[i, Col.GOAL], side = g, 0.0
+                    res[i, ResCol.GOAL], res[i, ResCol.END] = g, end
+                    res[i, ResCol.SPEED], res[i, ResCol.ASIDE] = v, side
+                    res[i, ResCol.HOLD] = np.nan
                     claims[i] = np.concatenate([stop[i], mine])
                     plans[i] = (end.copy(), v, magnet, l_cmd)
                     stuck[i] = 0.0
                     break
                 blockers = blockers or found
             else:  # nothing granted: hold where it is
-                res[i, :8] = np.nan
-                if np.isnan(res[i, 8]):
-                    res[i, 8:11] = poses[i]  # the latched holding pose
+                res[i, ResCol.TRIP] = np.nan
+                if np.isnan(res[i, ResCol.HOLD_X]):
+                    res[i, ResCol.HOLD] = poses[i]  # the latched holding pose
                 stuck[i] += 1.0
-                self._fleet[i, _STUCK_BY] = sum(1 << k for k in set(blockers) if k >= 0)
+                set_blocked_by(self._fleet[i], blockers)
                 claims[i] = stop[i]
-                plans[i] = (res[i, 8:11].copy(), d.cruise, magnet, l_cmd)
+                plans[i] = (res[i, ResCol.HOLD].copy(), d.cruise, magnet, l_cmd)
                 # the lower-priority boats standing in the way step off the whole leg
                 movers = [k for k in blockers if k >= 0 and self._standing(k, poses[k])
                           and self._priority(k) > self._priority(i)]  # fmt: skip
@@ -323,7 +322,7 @@ class RightOfWay:
         """Boat ``k`` is not on its way anywhere: no reservation, or one that ends where it
         is (waiting, parked)."""
         res = self._res[k]
-        return bool(np.isnan(res[0]) or _same(res[3:6], pose, 0.1, 0.3))
+        return bool(np.isnan(res[ResCol.GOAL_X]) or same_pose(res[ResCol.END], pose, 0.1, 0.3))
 
     def _segment(self, pose: np.ndarray, goal: np.ndarray, speed: float) -> np.ndarray:
         """The pose the moving setpoint reaches ``segment_s`` on from ``pose`` toward

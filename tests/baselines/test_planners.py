@@ -13,7 +13,8 @@ import pytest
 
 import transboat_gym  # noqa: F401
 from baselines import BridgePlanner, DockingPlanner
-from baselines.planners import STATE_COLUMNS
+from baselines.algorithm1 import Mode
+from baselines.setpoint import STATE_COLUMNS
 
 DOCK, BRIDGE = "TransBoat/Docking-v0", "TransBoat/Bridge-v0"
 
@@ -106,7 +107,7 @@ def test_bridge_planner_builds_a_two_block_bridge(form, controller):
     assert info["time_s"] < 120.0  # measured: 75 s contracted, 88 s free
     assert info["placement_error_m"] < 0.01
     modes = [m for m, _, _ in trace]
-    for mode in range(8):  # every step of Algorithm 1 was gone through
+    for mode in Mode:  # every step of Algorithm 1 was gone through
         assert mode in modes
     if form == "free":
         carried_l = {round(l, 3) for m, l, c in trace if c and m == 4}

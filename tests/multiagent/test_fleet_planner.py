@@ -13,11 +13,15 @@ from baselines import FleetPlanner
 from transboat_gym.multiagent import construction_v0
 
 
-def _episode(seed: int, n_boats: int = 2, n_blocks: int = 2, layout: str = "bridge") -> dict:
-    env = construction_v0.parallel_env(n_boats=n_boats, n_blocks=n_blocks, layout=layout)
+def _episode(seed: int, n_boats: int = 2, n_blocks: int = 2, layout: str = "bridge",
+             obs_mode: str = "controller") -> dict:  # fmt: skip
+    """An episode of the fleet planner, measured through the env's public data only."""
+    env = construction_v0.parallel_env(
+        n_boats=n_boats, n_blocks=n_blocks, layout=layout, obs_mode=obs_mode
+    )
     obs, _ = env.reset(seed=seed)
     planner = FleetPlanner(env, controller="pid")
-    core = env.core
+    r0 = env.boat_spec.geometry["hull_radius0_m"]
     contacts, min_gap, steps, picked = 0, np.inf, 0, set()
     trace = []
     while env.agents:
@@ -25,16 +29,19 @@ def _episode(seed: int, n_boats: int = 2, n_blocks: int = 2, layout: str = "brid
         assert set(actions) == set(env.agents)
         obs, _, _, _, _ = env.step(actions)
         steps += 1
+        fleet = env.fleet_observation()
+        q, radius = fleet["q"], r0 + fleet["expansion"]
         for i in range(n_boats):
             for k in range(i + 1, n_boats):
-                d = float(np.hypot(*(core.q[:2, i] - core.q[:2, k])))
-                min_gap = min(min_gap, d - core.radius[i] - core.radius[k])
-        contacts += int(core.boat_touched[:n_boats].any())  # hulls and carried blocks
-        picked |= {i for i in range(n_boats) if core.carried[i] >= 0}
-        trace.append(core.q[:3, :n_boats].copy())
+                d = float(np.hypot(*(q[i, :2] - q[k, :2])))
+                min_gap = min(min_gap, d - radius[i] - radius[k])
+        contacts += int(env.episode_figures().boat_contact.any())  # hulls and carried blocks
+        picked |= {i for i in range(n_boats) if fleet["carried"][i] >= 0}
+        trace.append(q[:n_boats, :3].T.copy())
+    figures = env.episode_figures()
     return {
-        "placed": core.n_filled,
-        "success": core.success,
+        "placed": figures.blocks_placed,
+        "success": figures.success,
         "steps": steps,
         "contacts": contacts,
         "min_gap": min_gap,
@@ -66,8 +73,16 @@ def test_seeded_runs_reproduce():
     np.testing.assert_array_equal(a["trace"], b["trace"])
 
 
+def test_the_task_observation_mode_drives_the_same_fleet():
+    """On an env in the default mode ``act`` completes the task observations with the env's
+    ``fleet_observation()``: the same data, so the same run step for step."""
+    a, b = _episode(seed=3), _episode(seed=3, obs_mode="task")
+    assert a["steps"] == b["steps"]
+    np.testing.assert_array_equal(a["trace"], b["trace"])
+
+
 def test_predict_matches_act_and_has_sb3_signature():
-    env = construction_v0.parallel_env(n_boats=2, n_blocks=2)
+    env = construction_v0.parallel_env(n_boats=2, n_blocks=2, obs_mode="controller")
     obs, _ = env.reset(seed=1)
     planner = FleetPlanner(env)
     actions, state = planner.predict(obs, state=None, episode_start=True, deterministic=True)
@@ -78,6 +93,40 @@ def test_predict_matches_act_and_has_sb3_signature():
     again, _ = FleetPlanner(env).predict(obs)
     for a in actions:
         np.testing.assert_array_equal(actions[a], again[a])
+    by_act = FleetPlanner(env).act(obs)
+    for a in actions:
+        np.testing.assert_array_equal(actions[a], by_act[a])
+
+
+def test_predict_is_a_function_of_its_arguments():
+    """The same observations and state give the same actions and state, on any planner of the
+    env's description: nothing of the env is read but its static ``boat_spec``."""
+    env = construction_v0.parallel_env(n_boats=2, n_blocks=2, obs_mode="controller")
+    obs, _ = env.reset(seed=2)
+    one, two = FleetPlanner(env), FleetPlanner(env)
+    recorded, state = [], None
+    for _ in range(30):
+        actions, state = one.predict(obs, state)
+        recorded.append((obs, state.copy(), actions))
+        obs, *_ = env.step(actions)
+    env.reset(seed=5)  # the env moves on: the recorded data alone decide
+    state = None
+    for obs_k, state_k, actions_k in recorded:
+        actions, state = two.predict(obs_k, state)
+        np.testing.assert_array_equal(state, state_k)
+        for a in actions_k:
+            np.testing.assert_array_equal(actions[a], actions_k[a])
+
+
+def test_the_controller_observation_needs_the_fleet_state():
+    env = construction_v0.parallel_env(n_boats=2, n_blocks=2, obs_mode="controller")
+    obs, _ = env.reset(seed=0)
+    planner = FleetPlanner(env)
+    with pytest.raises(ValueError, match="controller observation"):
+        planner.predict({a: o["task"] for a, o in obs.items()})
+    del obs["boat_0"]["filled"]
+    with pytest.raises(ValueError, match=r"missing \['filled'\]"):
+        planner.predict(obs)
 
 
 def test_bad_input_is_a_clear_error():
@@ -111,15 +160,20 @@ def test_bad_input_is_a_clear_error():
 def test_a_boat_lost_at_the_wall_hands_its_block_and_slot_on():
     env = construction_v0.parallel_env(n_boats=2, n_blocks=2, layout="bridge")
     obs, _ = env.reset(seed=0)
+    q0 = np.zeros((2, 6))
+    q0[0, :3] = env.fleet_observation()["q"][0, :3]  # boat_0 where seed 0 puts it
+    q0[1] = [2.4, 2.4, np.pi / 4, 0.1, 0.0, 0.0]  # boat_1 in a corner, against the wall
+    obs, _ = env.reset(seed=0, options={"q0": q0})
     planner = FleetPlanner(env)
-    obs, *_ = env.step(planner.act(obs))
+    obs, _, term, _, _ = env.step(planner.act(obs))
     assert planner._state[:, 1].tolist() == [0, 1]  # boat_1 has the second turn: slot 1
-    env.core.alive[1] = False  # as if boat_1 had touched the wall: a passive obstacle from now
-    while env.agents and env.core.t.max() < 400.0:
+    assert term["boat_1"] and env.agents == ["boat_0"]  # at the wall: a passive obstacle
+    while env.agents and env.fleet_observation()["time_s"].max() < 400.0:
         obs, *_ = env.step(planner.act(obs))
     assert planner._state[1, :2].tolist() == [-1, -1]  # its block and its turn handed on
-    assert env.core.success  # boat_0 fetched both blocks
-    assert env.core.carried[1] == -1 and sorted(env.core.filled.tolist()) == [0, 1]
+    assert env.episode_figures().success  # boat_0 fetched both blocks
+    fleet = env.fleet_observation()
+    assert fleet["carried"][1] == -1 and sorted(fleet["filled"].tolist()) == [0, 1]
 
 
 def test_the_nmpc_below_the_fleet_planner_builds_too():
@@ -130,5 +184,5 @@ def test_the_nmpc_below_the_fleet_planner_builds_too():
     touched = 0
     while env.agents:
         obs, *_ = env.step(planner.act(obs))
-        touched += int(env.core.boat_touched[:2].any())
-    assert env.core.success and touched == 0
+        touched += int(env.episode_figures().boat_contact.any())
+    assert env.episode_figures().success and touched == 0
