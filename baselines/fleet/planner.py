@@ -20,22 +20,26 @@ dict of actions out (``act`` and SB3-style ``predict``). Each control step it
    they keep ``safety_m`` from every other boat's claim; a boat not granted holds and asks the
    boats standing in its way to step aside (to a new waiting spot, or ``0.5-1 m`` into open
    water); and
-4. runs the **single-boat procedure** of :class:`~baselines.planners.BridgePlanner` (pickup
-   preparation, approach with the magnet on, back off, turn, assembly preparation, approach,
-   release, back off) for its block and slot, through the planners' own moving setpoint and low
-   level controller (:class:`~baselines.planners.Controller`: the body-frame PID of
-   :mod:`.pid`, or the NMPC): the K boats are the K rows of one planner batch.
+4. runs **Algorithm 1** for its block and slot: the mode machine of :mod:`baselines.algorithm1`
+   (the one :class:`~baselines.planners.BridgePlanner` runs: pickup preparation, approach with
+   the magnet on, back off, turn, assembly preparation, approach, release, back off), with the
+   fleet's modes around it (:class:`FleetDriver`, :class:`~.state.FleetMode`), through the
+   planners' moving setpoint and low level controller (:mod:`baselines.setpoint`,
+   :class:`~baselines.setpoint.Controller`: the body-frame PID of :mod:`.pid`, or the NMPC):
+   the K boats are the K rows of one planner batch.
 
 Unlike :class:`~baselines.planners.BridgePlanner`, which estimates the boat's pose from its
-observation, the fleet planner reads the **true state** of the boats and blocks (poses in
-``env.core.q``, the carried blocks ``env.core.carried``, the filled slots ``env.core.filled``)
-from the :class:`~transboat_gym.multiagent.core.ConstructionCore` that the env holds: a
-construction observation describes the *nearest* free block, not the one assigned to the boat.
-Velocities, ``l``, carrying and docked come from each agent's observation.
+observation, the fleet planner reads the **true state** of the boats and blocks from the
+controller observation of ``construction_v0`` (``obs_mode="controller"``: every body's ``q``,
+the expansions, who is alive, who carries which block, the filled slots, the clocks;
+:class:`~.data.FleetData`): a construction observation describes the *nearest* free block,
+not the one assigned to the boat. The static rest (slots, block and docking geometry, lever
+arm, pool, hull radius) is the env's ``boat_spec``. Velocities, ``l``, carrying and docked of
+the driver come from each agent's task observation.
 
-Memory, ``state (K, 16 + W)``: per boat its block (``-1``: none), its turn, the finish order,
-its reservation (11 columns), the steps it has held and the boats that blocked it, then the
-planner's row (``STATE_COLUMNS``; ``W`` columns).
+Memory, ``state (K, 16 + W)``: per boat the fleet's columns (:class:`~.state.FleetCol`: its
+block, turn, finish order, reservation, steps held, the boats that blocked it), then the
+driver's row (:class:`~baselines.setpoint.Col`; ``W`` columns).
 
 Measured (``docs/design/multiagent.md``): with the default ``max_working=2`` 1, 2 and 4 boats
 build the 6-block bridge and the 2 x 3 platform on every one of 20 seeds without a boat-boat
