@@ -3,7 +3,10 @@
 * :class:`PID` - the paper's three body-frame PIDs with Table III's gains (:mod:`.pid`);
 * :class:`NMPC` - the paper's NMPC (:mod:`.nmpc`; needs ``pip install "transboat-gym[nmpc]"``);
 * :class:`DockingPlanner`, :class:`BridgePlanner` - the docking sequence and Algorithm 1 over a
-  setpoint-driven NMPC (the default; ``controller="pid"`` for the PID) (:mod:`.planners`);
+  setpoint-driven NMPC (the default; ``controller="pid"`` for the PID) (:mod:`.planners`; the
+  driver in :mod:`.setpoint`, Algorithm 1's mode machine in :mod:`.algorithm1`);
+* :class:`FleetPlanner` - Algorithm 1 for every boat of a ``construction_v0`` fleet, with
+  assignment, turns and reserved water (:mod:`.fleet`);
 * :mod:`.tuning` - Ziegler-Nichols on the simulator.
 
 All are built from an env (``PID(env, **options)``) and implement

@@ -186,3 +186,16 @@ def test_the_nmpc_below_the_fleet_planner_builds_too():
         obs, *_ = env.step(planner.act(obs))
         touched += int(env.episode_figures().boat_contact.any())
     assert env.episode_figures().success and touched == 0
+
+
+def test_the_fleet_modes_extend_algorithm_1s_and_the_memory_has_named_columns():
+    from baselines.algorithm1 import Mode
+    from baselines.fleet.state import RANK, FleetCol, FleetMode, blocked_by, set_blocked_by
+
+    assert not {int(m) for m in Mode} & {int(m) for m in FleetMode}  # one mode column, no clash
+    assert set(RANK) <= set(Mode) | set(FleetMode)
+    row = np.zeros(FleetCol.WIDTH)
+    set_blocked_by(row, [3, -1, 0, 3])  # -1: the wall or a block, not a boat
+    assert blocked_by(row, 4) == [0, 3]
+    set_blocked_by(row, [])
+    assert blocked_by(row, 4) == []
