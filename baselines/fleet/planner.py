@@ -434,10 +434,11 @@ class FleetPlanner(RightOfWay):
                 )
             if data is None:  # every agent's holds the same fleet state
                 data = fleet_data(o, self.K, self.M, self.hull_r0)
-            i = self.agents.index(a)
-            obs[i, : self.n_obs] = arr
+            obs[self.agents.index(a), : self.n_obs] = arr
         assert data is not None
-        obs[:, -2] = data.alive  # an agent that just ended: no action
+        for a in observations:  # an agent that just ended (or is not in the dict): no action
+            i = self.agents.index(a)
+            obs[i, -2] = float(data.alive[i])
         obs[:, -1] = np.arange(self.K)
         return obs, data
 
