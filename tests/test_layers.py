@@ -29,47 +29,10 @@ FORBIDDEN = {
     "baselines": ("agents", "transboat_bench"),
     "agents": ("transboat_bench",),
 }
-#: (importer, what it imports) of the private-name imports that remain; an entry goes when
-#: its import is fixed (the test fails on an entry that no longer occurs: the list only shrinks)
-ALLOWED_PRIVATE = {
-    # issue 14: being fixed (found by this test, beyond the review's list)
-    ("baselines.fleet.planner", "baselines.fleet.state:_ATT"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_BLOCK"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_DONE"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_EXIT"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_GOAL"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_MODE"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_N_FLEET"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_PARKED"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_PSI"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_RANK"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_READY"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_RES"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_STUCK"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_STUCK_BY"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_TIMER"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_TURN"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_TURN_OUT"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_WAIT_DEPOT"),
-    ("baselines.fleet.planner", "baselines.fleet.state:_WAIT_HEAD"),
-    # issue 14: being fixed
-    ("baselines.fleet.planner", "baselines.planners:_Planner"),
-    ("baselines.fleet.planner", "baselines.planners:_wrap"),
-    # issue 14: being fixed (found by this test, beyond the review's list)
-    ("baselines.fleet.right_of_way", "baselines.fleet.state:_BLOCK"),
-    ("baselines.fleet.right_of_way", "baselines.fleet.state:_GOAL"),
-    ("baselines.fleet.right_of_way", "baselines.fleet.state:_MODE"),
-    ("baselines.fleet.right_of_way", "baselines.fleet.state:_PARKED"),
-    ("baselines.fleet.right_of_way", "baselines.fleet.state:_READY"),
-    ("baselines.fleet.right_of_way", "baselines.fleet.state:_STUCK"),
-    ("baselines.fleet.right_of_way", "baselines.fleet.state:_STUCK_BY"),
-    ("baselines.fleet.right_of_way", "baselines.fleet.state:_WAIT_DEPOT"),
-    ("baselines.fleet.right_of_way", "baselines.fleet.state:_same"),
-    # issue 14: being fixed
-    ("baselines.fleet.right_of_way", "baselines.planners:_wrap"),
-    # issue 14: being fixed
-    ("baselines.fleet.state", "baselines.planners:_wrap"),
-}
+#: (importer, what it imports) of the private-name imports allowed to remain: none since issue 14
+#: was done (an entry would go when its import is fixed: the test fails on an entry that no
+#: longer occurs, so the list only shrinks)
+ALLOWED_PRIVATE: frozenset[tuple[str, str]] = frozenset()
 
 
 @dataclass(frozen=True)

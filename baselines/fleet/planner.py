@@ -20,22 +20,26 @@ dict of actions out (``act`` and SB3-style ``predict``). Each control step it
    they keep ``safety_m`` from every other boat's claim; a boat not granted holds and asks the
    boats standing in its way to step aside (to a new waiting spot, or ``0.5-1 m`` into open
    water); and
-4. runs the **single-boat procedure** of :class:`~baselines.planners.BridgePlanner` (pickup
-   preparation, approach with the magnet on, back off, turn, assembly preparation, approach,
-   release, back off) for its block and slot, through the planners' own moving setpoint and low
-   level controller (:class:`~baselines.planners.Controller`: the body-frame PID of
-   :mod:`.pid`, or the NMPC): the K boats are the K rows of one planner batch.
+4. runs **Algorithm 1** for its block and slot: the mode machine of :mod:`baselines.algorithm1`
+   (the one :class:`~baselines.planners.BridgePlanner` runs: pickup preparation, approach with
+   the magnet on, back off, turn, assembly preparation, approach, release, back off), with the
+   fleet's modes around it (:class:`~.modes.FleetDriver`, :class:`~.state.FleetMode`), through the
+   planners' moving setpoint and low level controller (:mod:`baselines.setpoint`,
+   :class:`~baselines.setpoint.Controller`: the body-frame PID of :mod:`.pid`, or the NMPC):
+   the K boats are the K rows of one planner batch.
 
 Unlike :class:`~baselines.planners.BridgePlanner`, which estimates the boat's pose from its
-observation, the fleet planner reads the **true state** of the boats and blocks (poses in
-``env.core.q``, the carried blocks ``env.core.carried``, the filled slots ``env.core.filled``)
-from the :class:`~transboat_gym.multiagent.core.ConstructionCore` that the env holds: a
-construction observation describes the *nearest* free block, not the one assigned to the boat.
-Velocities, ``l``, carrying and docked come from each agent's observation.
+observation, the fleet planner reads the **true state** of the boats and blocks from the
+controller observation of ``construction_v0`` (``obs_mode="controller"``: every body's ``q``,
+the expansions, who is alive, who carries which block, the filled slots, the clocks;
+:class:`~.data.FleetData`): a construction observation describes the *nearest* free block,
+not the one assigned to the boat. The static rest (slots, block and docking geometry, lever
+arm, pool, hull radius) is the env's ``boat_spec``. Velocities, ``l``, carrying and docked of
+the driver come from each agent's task observation.
 
-Memory, ``state (K, 16 + W)``: per boat its block (``-1``: none), its turn, the finish order,
-its reservation (11 columns), the steps it has held and the boats that blocked it, then the
-planner's row (``STATE_COLUMNS``; ``W`` columns).
+Memory, ``state (K, 16 + W)``: per boat the fleet's columns (:class:`~.state.FleetCol`: its
+block, turn, finish order, reservation, steps held, the boats that blocked it), then the
+driver's row (:class:`~baselines.setpoint.Col`; ``W`` columns).
 
 Measured (``docs/design/multiagent.md``): with the default ``max_working=2`` 1, 2 and 4 boats
 build the 6-block bridge and the 2 x 3 platform on every one of 20 seeds without a boat-boat
@@ -51,65 +55,18 @@ import numpy as np
 
 from transboat_gym.validation import check_positive_int
 
-from ..planners import Controller, _Planner, _wrap
+from ..algorithm1 import Mode
+from ..setpoint import Col, Controller, wrap_angle
+from .data import FleetData, fleet_data
+from .modes import FleetDriver
 from .right_of_way import RightOfWay
-from .state import (
-    _ATT,
-    _BLOCK,
-    _DONE,
-    _EXIT,
-    _GOAL,
-    _MODE,
-    _N_FLEET,
-    _PARKED,
-    _PSI,
-    _RANK,
-    _READY,
-    _RES,
-    _STUCK,
-    _STUCK_BY,
-    _TIMER,
-    _TURN,
-    _TURN_OUT,
-    _WAIT_DEPOT,
-    _WAIT_HEAD,
-)  # fmt: skip
+from .state import RANK, FleetCol, FleetMode
 
 __all__ = ["FleetPlanner"]
 
 _OPTIONS = (
     "cruise_speed_mps", "approach_speed_mps", "turn_rate_rps", "safety_m", "max_working",
 )  # fmt: skip
-
-
-class _FleetDriver(_Planner):
-    """The planners' setpoint and controller over the fleet's rows; ``pose`` and ``plan`` read
-    the fleet (the boat's index is the last column of the observation row it gets)."""
-
-    task = "bridge"
-    task_name = "construction"
-
-    def __init__(self, fleet: FleetPlanner, controller: Any, **options: Any) -> None:
-        from transboat_gym.envs.spec import ObsMode, describe
-        from transboat_gym.tasks.bridge import BRIDGE_OBS
-
-        core = fleet.core
-        # one lane: the planner batch's rows are the fleet's boats, each a bridge boat
-        spec = describe(core.boats, "bridge", BRIDGE_OBS, ObsMode.TASK, 0, {})
-        super().__init__(spec, controller, **options)
-        self.fleet = fleet
-        ix = {k: j for j, k in enumerate(BRIDGE_OBS)}
-        self.ix = ix
-        self.i_nu = [ix["u"], ix["v"], ix["r"]]
-        self.i_l = ix["l"]
-
-    def pose(self, o: np.ndarray, row: np.ndarray) -> tuple[float, float, float]:
-        q = self.fleet.core.q
-        i = int(o[-1])
-        return float(q[0, i]), float(q[1, i]), float(_wrap(q[2, i]))
-
-    def plan(self, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> tuple[Any, ...]:
-        return self.fleet._plans[int(o[-1])]
 
 
 class FleetPlanner(RightOfWay):
@@ -131,15 +88,10 @@ class FleetPlanner(RightOfWay):
     """
 
     def __init__(self, env: Any, controller: Any = "pid", **options: Any) -> None:
-        from transboat_gym.multiagent.construction_v0 import raw_env
-        from transboat_gym.multiagent.core import ConstructionCore
+        from transboat_gym.envs.spec import BoatSpec
 
-        base = env
-        for _ in range(8):  # PettingZoo wrappers keep the parallel env in ``.env``
-            if isinstance(base, raw_env):
-                break
-            base = getattr(base, "env", None) or getattr(base, "unwrapped", None)
-        if not isinstance(base, raw_env) or not isinstance(base.core, ConstructionCore):
+        spec = getattr(getattr(env, "unwrapped", None), "boat_spec", None)
+        if not isinstance(spec, BoatSpec) or spec.task != "construction":
             raise ValueError(
                 "FleetPlanner drives a construction_v0 parallel env "
                 f"(construction_v0.parallel_env(...)), got {type(env).__name__}"
@@ -159,41 +111,42 @@ class FleetPlanner(RightOfWay):
             raise ValueError(
                 f"unknown FleetPlanner option(s) {sorted(unknown)}; valid ones: {list(_OPTIONS)}"
             )
-        self.env = base
-        self.core = base.core
-        self.agents = list(base.possible_agents)
-        self.K, self.M = self.core.K, self.core.M
+        geometry = spec.geometry
+        self.env = env  # for act() on an env in the task observation mode only
+        self.spec = spec
+        self.agents = list(env.possible_agents)
+        self.K, self.M = int(geometry["n_boats"]), int(geometry["n_blocks"])
         self.safety = float(own.get("safety_m", 0.15))
         working = own.get("max_working", 2)
         if not (0.0 < self.safety <= 1.0):
             raise ValueError(f"safety_m must lie in (0, 1] m, got {self.safety}")
         self.max_working = min(check_positive_int(working, "max_working"), self.K)
-        self.driver = _FleetDriver(self, controller, **options)
+        docking, block = geometry["docking"], geometry["block"]
+        self.n_obs = spec.n_obs
+        self.slots = np.array(geometry["slots"])
+        self.hull_r0 = float(geometry["hull_radius0_m"])
+        self.arm0 = float(spec.lever_arm0_m + docking.interface_offset_m)
+        self.prep = float(docking.prep_distance_m)
+        self.half_w = float(block.width_m / 2)
+        self.block_r = 0.5 * math.hypot(block.length_m, block.width_m)
+        self.pool_half = float(geometry["pool_half_size_m"])
+        self.driver = FleetDriver(self, spec, controller, **options)
         self.controller = self.driver.controller
-        c = self.core
-        self.n_obs = int(base.observation_spaces[self.agents[0]].shape[0])
-        self.arm0 = float(c.L0 + c.docking.interface_offset_m)
-        self.prep = float(c.docking.prep_distance_m)
-        self.half_w = float(c.block.width_m / 2)
-        self.block_r = 0.5 * math.hypot(c.block.length_m, c.block.width_m)
-        from transboat_gym.tasks.references import POOL_HALF_SIZE_M
-
-        self.pool_half = float(POOL_HALF_SIZE_M)
         self.horizon_s, self.evade_m, self.block_margin = 3.0, 0.5, 0.05
         self.depot_exit_m, self.depot_wait_m, self.depot_gap = 0.5, 1.0, 1.5
         self.head_wait_m, self.exit_m = (0.8, 1.0), 0.6
         self.stop_s, self.stuck_s, self.wait_clearance = 1.0, 5.0, 0.2
         self.structure_keep_m = 0.5
         self.segment_s, self.renew_s, self.aside_s = 3.0, 1.5, 6.0
-        self.state_width = _N_FLEET + self.driver.state_width
+        self.state_width = FleetCol.WIDTH + self.driver.state_width
         self._state: np.ndarray | None = None
         self._grants: dict[str, int] = {}
 
     # ------------------------------------------------------------------ memory
     def initial_state(self) -> np.ndarray:
         s = np.zeros((self.K, self.state_width))
-        s[:, _BLOCK], s[:, _TURN], s[:, _DONE] = -1.0, -1.0, -1.0
-        s[:, _RES], s[:, _STUCK], s[:, _STUCK_BY] = np.nan, 0.0, 0.0
+        s[:, FleetCol.BLOCK], s[:, FleetCol.TURN], s[:, FleetCol.DONE] = -1.0, -1.0, -1.0
+        s[:, FleetCol.RES], s[:, FleetCol.STUCK], s[:, FleetCol.STUCK_BY] = np.nan, 0.0, 0.0
         return s
 
     def reset(self) -> None:
@@ -203,18 +156,18 @@ class FleetPlanner(RightOfWay):
     # ------------------------------------------------------------------ geometry
     def _pick_goal(self, j: int, l: float, back_m: float) -> np.ndarray:
         """The boat's pose ``back_m`` off block ``j``'s docking face (its true pose)."""
-        q = self.core.q
+        q = self._data.q
         b = self.K + j
         psi = float(q[2, b])
         n = np.array([-math.sin(psi), math.cos(psi)])
         face = q[:2, b] + self.half_w * n
-        return np.r_[face + (l + self.arm0 + back_m) * n, _wrap(psi - math.pi / 2)]
+        return np.r_[face + (l + self.arm0 + back_m) * n, wrap_angle(psi - math.pi / 2)]
 
     def _slot_goal(self, s: int, l: float, beyond_m: float) -> np.ndarray:
         """The boat's pose that puts its block ``beyond_m`` past slot ``s`` along the row (as
         :meth:`BridgePlanner._slot_goal`)."""
-        slot = self.core.slots[s]
-        psi = float(_wrap(slot[2] - math.pi / 2))
+        slot = self.slots[s]
+        psi = float(wrap_angle(slot[2] - math.pi / 2))
         d = l + self.arm0 + self.half_w
         bx = slot[0] + beyond_m * math.cos(slot[2])
         by = slot[1] + beyond_m * math.sin(slot[2])
@@ -227,15 +180,15 @@ class FleetPlanner(RightOfWay):
         along, back = self.head_wait_m
         goal = self._slot_goal(s, l, self.prep + along)
         goal[:2] -= back * np.array([math.cos(goal[2]), math.sin(goal[2])])
-        lim = self.pool_half - float(self.core.radius[i]) - 0.1
+        lim = self.pool_half - float(self._data.radius[i]) - 0.1
         goal[:2] = np.clip(goal[:2], -lim, lim)
         return goal
 
     def _reach(self, i: int) -> float:
         """Boat ``i``'s extent from its centre: the hull disc, or the far edge of its block."""
-        r = float(self.core.radius[i])
-        if self.core.carried[i] >= 0:
-            r = max(r, float(self.core.l[i]) + self.arm0 + 2 * self.half_w)
+        r = float(self._data.radius[i])
+        if self._data.carried[i] >= 0:
+            r = max(r, float(self._data.l[i]) + self.arm0 + 2 * self.half_w)
         return r
 
     # ------------------------------------------------------------------ fleet logic
@@ -243,7 +196,7 @@ class FleetPlanner(RightOfWay):
         """The Hungarian assignment of boats to free blocks at the episode's start."""
         from scipy.optimize import linear_sum_assignment
 
-        c = self.core
+        c = self._data
         free = [j for j in range(self.M) if c.carrier[j] < 0 and c.slot_of[j] < 0]
         if not free:
             return
@@ -255,13 +208,13 @@ class FleetPlanner(RightOfWay):
         rows, cols = linear_sum_assignment(cost)
         order = np.argsort(cost[rows, cols], kind="stable")
         for turn, m in enumerate(order[: self.max_working]):
-            fleet[rows[m], _BLOCK] = free[cols[m]]
-            fleet[rows[m], _TURN] = turn
+            fleet[rows[m], FleetCol.BLOCK] = free[cols[m]]
+            fleet[rows[m], FleetCol.TURN] = turn
 
     def _claim(self, i: int, fleet: np.ndarray) -> bool:
         """Boat ``i`` takes the nearest free block nobody has claimed (greedy); False: none."""
-        c = self.core
-        taken = {int(b) for b in fleet[:, _BLOCK] if b >= 0}
+        c = self._data
+        taken = {int(b) for b in fleet[:, FleetCol.BLOCK] if b >= 0}
         if len(taken) >= self.max_working:  # enough boats at work: it stays parked
             return False
         best, bj = math.inf, -1
@@ -274,8 +227,8 @@ class FleetPlanner(RightOfWay):
                 best, bj = d, j
         if bj < 0:
             return False
-        fleet[i, _BLOCK] = bj
-        fleet[i, _TURN] = fleet[:, _TURN].max() + 1
+        fleet[i, FleetCol.BLOCK] = bj
+        fleet[i, FleetCol.TURN] = fleet[:, FleetCol.TURN].max() + 1
         return True
 
     def _slot_for(self, turn: int) -> int:
@@ -283,23 +236,25 @@ class FleetPlanner(RightOfWay):
 
     def _head_ready(self, i: int) -> bool:
         """Every slot before boat ``i``'s is filled (the row grows from its anchored end)."""
-        s = self._slot_for(int(self._fleet[i, _TURN]))
-        return all(self.core.filled[t] >= 0 for t in range(s))
+        s = self._slot_for(int(self._fleet[i, FleetCol.TURN]))
+        return all(self._data.filled[t] >= 0 for t in range(s))
 
     def _depot_next(self, i: int) -> bool:
         """Boat ``i`` has the lowest turn of the boats waiting for the depot, and no boat is
         going for a block within ``depot_gap`` of its own."""
-        fleet, rows, c = self._fleet, self._rows, self.core
-        mine = fleet[i, _TURN]
-        here = c.q[:2, self.K + int(fleet[i, _BLOCK])]
+        fleet, rows, c = self._fleet, self._rows, self._data
+        mine = fleet[i, FleetCol.TURN]
+        here = c.q[:2, self.K + int(fleet[i, FleetCol.BLOCK])]
         for k in range(self.K):
             if k == i:
                 continue
-            mode = int(rows[k, _MODE])
-            if mode == _WAIT_DEPOT and 0 <= fleet[k, _TURN] < mine:
+            mode = int(rows[k, Col.MODE])
+            if mode == FleetMode.WAIT_DEPOT and 0 <= fleet[k, FleetCol.TURN] < mine:
                 return False
-            if mode in (0, 1) and fleet[k, _BLOCK] >= 0:  # going for a block near its own
-                there = c.q[:2, self.K + int(fleet[k, _BLOCK])]
+            if (
+                mode in (Mode.PICKUP_PREP, Mode.PICKUP_APPROACH) and fleet[k, FleetCol.BLOCK] >= 0
+            ):  # going for a block near its own
+                there = c.q[:2, self.K + int(fleet[k, FleetCol.BLOCK])]
                 if math.hypot(*(here - there)) < self.depot_gap:
                     return False
         return True
@@ -307,136 +262,17 @@ class FleetPlanner(RightOfWay):
     def _priority(self, k: int) -> tuple[int, int, int]:
         """Lower is first: boats at the structure, then carrying, then picking up, then
         waiting for the depot, then without work; by turn within each."""
-        mode = int(self._rows[k, _MODE])
-        turn = int(self._fleet[k, _TURN])
-        if self._fleet[k, _BLOCK] < 0 or mode == _PARKED or turn < 0:
+        mode = int(self._rows[k, Col.MODE])
+        turn = int(self._fleet[k, FleetCol.TURN])
+        if self._fleet[k, FleetCol.BLOCK] < 0 or mode == FleetMode.PARKED or turn < 0:
             return (4, 0, k)
-        rank = _RANK.get(mode, 3)
+        rank = RANK.get(mode, 3)
         return (rank, turn, k)
 
-    # ------------------------------------------------------------------ modes
-    def _mode_step(self, i: int, o: np.ndarray, row: np.ndarray, p: np.ndarray) -> Any:
-        d, c, fleet = self.driver, self.core, self._fleet
-        ix, l = d.ix, float(o[d.ix["l"]])
-        if o[-2] < 0.5 or not c.alive[i]:  # not a live agent (or boat): nothing to do
-            return None, 0.0, False, l
-        mode, t = int(row[_MODE]), row[_TIMER] * d.dt
-        nu = o[d.i_nu]
-        carrying = o[ix["carrying"]] > 0.5
-        if c.success:
-            return None, 0.0, False, l
-        j = int(fleet[i, _BLOCK])
-        if mode == _PARKED:  # no block left: stay put (and step aside for anyone who asks)
-            if j < 0 and not self._claim(i, fleet):
-                return row[_GOAL : _GOAL + 3].copy(), d.cruise, False, l
-            d.enter(row, _WAIT_DEPOT, p, self._wait_spot(i, p))
-            return self._mode_step(i, o, row, p)
-        if j < 0:
-            d.enter(row, _PARKED, p, self._wait_spot(i, p))
-            return self._mode_step(i, o, row, p)
-        if mode == _WAIT_DEPOT:
-            if self._depot_next(i):
-                d.enter(row, 0, p, np.zeros(3))
-                return self._mode_step(i, o, row, p)
-            return row[_GOAL : _GOAL + 3].copy(), d.cruise, False, l  # its waiting spot
-        if mode == 0:
-            if (c.carrier[j] >= 0 and c.carrier[j] != i) or c.slot_of[j] >= 0:  # gone: pick anew
-                fleet[i, _BLOCK] = -1
-                d.enter(row, _PARKED, p, self._wait_spot(i, p))
-                return self._mode_step(i, o, row, p)
-            goal = self._pick_goal(j, l, self.prep)
-            if d.reached(row, p, goal, nu):
-                d.enter(row, 1, p)
-                return self._mode_step(i, o, row, p)
-            return goal, d.cruise, bool(d.reached(row, p, goal, nu, 0.1, 0.2)), l
-        if mode == 1:
-            if carrying:
-                fleet[i, _BLOCK] = j = int(c.carried[i])  # the block the magnet took
-                d.enter(row, 2, p, self._pick_goal(j, l, self.prep))
-                return self._mode_step(i, o, row, p)
-            goal = self._pick_goal(j, l, 0.0)
-            psi = goal[2] + math.pi / 2
-            n = np.array([-math.sin(psi), math.cos(psi)])
-            face = self._pick_goal(j, -self.arm0, 0.0)[:2]  # the face itself
-            tip = p[:2] + (l + self.arm0) * np.array([math.cos(p[2]), math.sin(p[2])])
-            passed = float(np.dot(tip - face, n)) < -0.02
-            if t > 30.0 or passed:
-                row[_ATT] += 1.0
-                d.enter(row, 0, p, np.zeros(3))
-                return self._mode_step(i, o, row, p)
-            return goal, d.approach, True, l
-        if not carrying and mode in (2, 3, _TURN_OUT, _WAIT_HEAD, 4):  # lost it: fetch it again
-            d.enter(row, _WAIT_DEPOT, p, self._wait_spot(i, p))
-            return self._mode_step(i, o, row, p)
-        s = self._slot_for(int(fleet[i, _TURN]))
-        if mode == 2:
-            goal = row[_GOAL : _GOAL + 3].copy()
-            if d.reached(row, p, goal, nu, 0.06, 0.15):
-                # out of the depot first, then turn: clear of the neighbouring blocks
-                out = p[:2] - self.depot_exit_m * np.array([math.cos(p[2]), math.sin(p[2])])
-                d.enter(row, 3, p, np.r_[out, p[2]])
-                return self._mode_step(i, o, row, p)
-            return goal, min(2.0 * d.approach, d.cruise), True, l
-        if mode == 3:
-            goal = row[_GOAL : _GOAL + 3]
-            if d.reached(row, p, goal, nu, 0.08, 0.15):
-                d.enter(row, _TURN_OUT, p, np.r_[p[:2], self._slot_goal(s, l, 0.0)[2]])
-                return self._mode_step(i, o, row, p)
-            return goal, d.cruise, True, l
-        if mode == _TURN_OUT:
-            goal = row[_GOAL : _GOAL + 3]
-            if d.reached(row, p, goal, nu, 0.08, 0.08):
-                d.enter(row, _WAIT_HEAD, p)
-                return self._mode_step(i, o, row, p)
-            return goal, d.cruise, True, l
-        if mode == _WAIT_HEAD:
-            if self._head_ready(i):
-                d.enter(row, 4, p)
-                return self._mode_step(i, o, row, p)
-            return self._head_wait(i, s, l), d.cruise, True, l
-        if mode == 4:
-            goal = self._slot_goal(s, l, self.prep)
-            if d.reached(row, p, goal, nu):
-                d.enter(row, 5, p)
-                return self._mode_step(i, o, row, p)
-            return goal, d.cruise, True, l
-        if mode == 5:
-            if o[ix["docked"]] > 0.5:
-                d.enter(row, 6, p)
-                return self._mode_step(i, o, row, p)
-            if not carrying:
-                d.enter(row, _WAIT_DEPOT, p, self._wait_spot(i, p))
-                return self._mode_step(i, o, row, p)
-            if t > 40.0:
-                d.enter(row, 4, p)
-                return self._mode_step(i, o, row, p)
-            return self._slot_goal(s, l, 0.0), d.approach, True, l
-        if mode == 6:
-            if o[ix["docked"]] < 0.5 and t >= 1.0:
-                back = np.r_[p[:2] - self.prep * np.array([math.cos(p[2]), math.sin(p[2])]), p[2]]
-                d.enter(row, 7, p, back)
-                return self._mode_step(i, o, row, p)
-            return None, 0.0, False, l
-        if mode == 7:
-            goal = row[_GOAL : _GOAL + 3]
-            if d.reached(row, p, goal, nu, 0.08, 0.15):
-                fleet[i, _DONE] = fleet[:, _DONE].max() + 1
-                slot = c.slots[s]
-                back = np.array([math.cos(p[2]), math.sin(p[2])])
-                along = np.array([math.cos(slot[2]), math.sin(slot[2])])
-                d.enter(row, _EXIT, p, np.r_[p[:2] - self.exit_m * (back + 0.5 * along), p[2]])
-                return self._mode_step(i, o, row, p)
-            return goal, min(3.0 * d.approach, d.cruise), False, l
-        # _EXIT: clear of the structure's head for the next boat, then the next block
-        goal = row[_GOAL : _GOAL + 3]
-        if d.reached(row, p, goal, nu, 0.1, 0.2):
-            fleet[i, _BLOCK] = -1
-            d.enter(row, _PARKED, p, self._wait_spot(i, p))
-            return self._mode_step(i, o, row, p)
-        return goal, d.cruise, False, l
-
     # ------------------------------------------------------------------ policy
-    def _obs_matrix(self, observations: dict[str, Any]) -> np.ndarray:
+    def _obs_matrix(self, observations: dict[str, Any]) -> tuple[np.ndarray, FleetData]:
+        """The planner batch's observation rows (task observation, live, boat index) and the
+        fleet's state from a dict of controller observations."""
         if not isinstance(observations, dict):
             raise ValueError(
                 f"observations must be a dict agent -> observation, got "
@@ -445,18 +281,31 @@ class FleetPlanner(RightOfWay):
         unknown = set(observations) - set(self.agents)
         if unknown:
             raise ValueError(f"unknown agents {sorted(unknown)}; the env's: {self.agents}")
+        if not observations:
+            raise ValueError("observations must hold at least one agent's observation")
+        data: FleetData | None = None
         obs = np.zeros((self.K, self.n_obs + 2))
         for a, o in observations.items():
-            arr = np.asarray(o, dtype=np.float64)
+            if not isinstance(o, dict) or "task" not in o:
+                raise ValueError(
+                    f"observation of {a} must be construction_v0's controller observation (a "
+                    "dict with 'task' and the fleet's state: obs_mode='controller'), got "
+                    f"{type(o).__name__}"
+                )
+            arr = np.asarray(o["task"], dtype=np.float64)
             if arr.shape != (self.n_obs,) or not np.isfinite(arr).all():
                 raise ValueError(
                     f"observation of {a} must be {self.n_obs} finite numbers, got shape {arr.shape}"
                 )
+            if data is None:  # every agent's holds the same fleet state
+                data = fleet_data(o, self.K, self.M, self.hull_r0)
+            obs[self.agents.index(a), : self.n_obs] = arr
+        assert data is not None
+        for a in observations:  # an agent that just ended (or is not in the dict): no action
             i = self.agents.index(a)
-            obs[i, : self.n_obs] = arr
-            obs[i, -2] = float(a in self.env.agents)  # an agent that just ended: no action
+            obs[i, -2] = float(data.alive[i])
         obs[:, -1] = np.arange(self.K)
-        return obs
+        return obs, data
 
     def predict(
         self,
@@ -466,10 +315,11 @@ class FleetPlanner(RightOfWay):
         deterministic: bool = True,
     ) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """SB3's ``predict`` over the fleet: ``({agent: action}, state)`` for the live agents
-        of ``observation`` (a dict agent -> observation); ``state`` as the last call returned
-        (``None``: the start of an episode); ``episode_start`` True resets it."""
+        of ``observation`` (a dict agent -> controller observation, ``obs_mode="controller"``);
+        ``state`` as the last call returned (``None``: the start of an episode);
+        ``episode_start`` True resets it. A function of its arguments."""
         del deterministic
-        obs = self._obs_matrix(observation)
+        obs, self._data = self._obs_matrix(observation)
         if state is None or bool(np.any(episode_start)):
             state = self.initial_state()
         state = np.array(state, dtype=np.float64)
@@ -477,40 +327,53 @@ class FleetPlanner(RightOfWay):
             raise ValueError(
                 f"state must have shape ({self.K}, {self.state_width}), got {state.shape}"
             )
-        fleet = state[:, :_N_FLEET]
-        if (fleet[:, _TURN] < 0).all():
+        fleet = state[:, : FleetCol.WIDTH]
+        if (fleet[:, FleetCol.TURN] < 0).all():
             self._assign(fleet)
-        rows = state[:, _N_FLEET:]
-        self._fleet, self._rows, self._res = fleet, rows, fleet[:, _RES]
-        for i in np.flatnonzero(~self.core.alive & (fleet[:, _BLOCK] >= 0)):
-            turn = fleet[i, _TURN]  # a boat lost at the wall: its slot goes to the next turn
-            if self.core.filled[self._slot_for(int(turn))] < 0:
-                fleet[i, _BLOCK] = fleet[i, _TURN] = -1.0
-                fleet[fleet[:, _TURN] > turn, _TURN] -= 1.0
-        for i in np.flatnonzero(rows[:, _READY] == 0.0):  # a fresh row waits for the depot
+        rows = state[:, FleetCol.WIDTH :]
+        self._fleet, self._rows, self._res = fleet, rows, fleet[:, FleetCol.RES]
+        for i in np.flatnonzero(~self._data.alive & (fleet[:, FleetCol.BLOCK] >= 0)):
+            turn = fleet[
+                i, FleetCol.TURN
+            ]  # a boat lost at the wall: its slot goes to the next turn
+            if self._data.filled[self._slot_for(int(turn))] < 0:
+                fleet[i, FleetCol.BLOCK] = fleet[i, FleetCol.TURN] = -1.0
+                fleet[fleet[:, FleetCol.TURN] > turn, FleetCol.TURN] -= 1.0
+        for i in np.flatnonzero(rows[:, Col.READY] == 0.0):  # a fresh row waits for the depot
             p = np.array(self.driver.pose(obs[i], rows[i]))
-            rows[i, _READY], rows[i, _PSI] = 1.0, p[2]
-            self.driver.enter(rows[i], _WAIT_DEPOT, p, self._wait_spot(i, p))
+            rows[i, Col.READY], rows[i, Col.PSI] = 1.0, p[2]
+            self.driver.enter(rows[i], FleetMode.WAIT_DEPOT, p, self._wait_spot(i, p))
         poses = np.zeros((self.K, 3))
         plans: list[tuple[Any, ...]] = []
         for i in range(self.K):  # every boat's mode step first, then the right of way
             poses[i] = self.driver.pose(obs[i], rows[i])
-            rows[i, _PSI] = poses[i, 2]
-            plans.append(self._mode_step(i, obs[i], rows[i], poses[i]))
+            rows[i, Col.PSI] = poses[i, 2]
+            plans.append(self.driver.mode_step(i, obs[i], rows[i], poses[i]))
         self._arbitrate(poses, plans)
         self._plans = plans
         actions, rows = self.driver.act(obs, rows)
-        state[:, _N_FLEET:] = rows
+        state[:, FleetCol.WIDTH :] = rows
         actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
-        live = self.env.agents
-        out = {a: actions[self.agents.index(a)] for a in observation if a in live}
+        alive = self._data.alive
+        out = {a: actions[i] for a in observation if alive[i := self.agents.index(a)]}
         return out, state
 
     def act(self, observations: dict[str, Any]) -> dict[str, np.ndarray]:
         """``{agent: action}`` for the live agents; the memory is kept here (a new episode:
-        :meth:`reset`, or observations of every agent with the core at ``t = 0``)."""
-        if self._state is not None and len(observations) == self.K and not self.core.t.any():
-            self._state = None
+        :meth:`reset`, or observations of every agent at ``t = 0``).
+
+        ``observations`` are the env's: controller observations, or on an env in the default
+        observation mode its task observations, completed with the same fleet state through
+        the env's public ``fleet_observation()``."""
+        if isinstance(observations, dict) and observations:
+            if not all(isinstance(o, dict) for o in observations.values()):
+                read = getattr(self.env, "fleet_observation", None)
+                fleet = (read or self.env.unwrapped.fleet_observation)()
+                observations = {a: {"task": o, **fleet} for a, o in observations.items()}
+            first = next(iter(observations.values()))
+            t = np.asarray(first.get("time_s", 1.0))
+            if self._state is not None and len(observations) == self.K and not np.any(t):
+                self._state = None
         actions, self._state = self.predict(observations, self._state)
         return actions
 
