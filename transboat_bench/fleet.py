@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from .records import env_form, record, rounded, thin
-from .registry import class_of
+from .registry import class_of, is_class_ref
 
 __all__ = [
     "LAYOUTS",
@@ -167,8 +167,20 @@ def step_cost(spec: Any) -> float:
 
 
 # ---------------------------------------------------------------------- env and policies
+def obs_mode(name: str) -> str:
+    """The env's ``obs_mode`` fleet policy ``name`` reads: the fleet planners' controller
+    observation (``FleetPlanner.obs_mode``), a ``module:Class``'s own ``obs_mode`` class
+    attribute, else the task observation."""
+    if name in POLICIES:
+        return "controller"
+    if is_class_ref(name):
+        return str(getattr(class_of(name), "obs_mode", "task"))
+    return "task"
+
+
 def make_env(spec: Any) -> Any:
-    """The spec's ``construction_v0.parallel_env`` (``ValueError`` if pettingzoo is missing)."""
+    """The spec's ``construction_v0.parallel_env``, made with the observation its policy reads
+    (:func:`obs_mode`; ``ValueError`` if pettingzoo is missing)."""
     try:
         from transboat_gym.multiagent import construction_v0
     except ImportError as exc:
@@ -179,6 +191,9 @@ def make_env(spec: Any) -> Any:
     kwargs["form"] = env_form(spec.form)
     if spec.max_episode_steps is not None:
         kwargs["max_cycles"] = spec.max_episode_steps
+    mode = obs_mode(spec.policy)
+    if mode != "task":
+        kwargs["obs_mode"] = mode
     return construction_v0.parallel_env(n_boats=spec.boats, layout=spec.layout, **kwargs)
 
 
@@ -242,32 +257,32 @@ def run_fleet_episode(spec: Any) -> dict[str, Any]:
     """The record of fleet episode ``spec`` (as :func:`.episode.run_episode`'s)."""
     t_wall = time.perf_counter()
     env = make_env(spec)
-    core = env.core
-    K = core.K
+    K = int(env.unwrapped.boat_spec.geometry["n_boats"])
     obs, _ = env.reset(seed=spec.seed)
     policy = make_policy(spec.policy, env, spec.seed)
     t, blocks, energy, contact = [], [], [], []
     build_time = math.nan
     while env.agents:
         obs, _, _, _, _ = env.step(policy.act(obs))
-        # from the core, not the infos: a boat that hit the wall (no agent any more) still
-        # drifts as an obstacle another boat can run into
-        contact.append(core.boat_touched[:K] > 0)
-        now = round(float(core.t.max()), 6)  # the env sums dt: drop its float noise
+        # the env's episode figures, not the infos: a boat that hit the wall (no agent any
+        # more) still drifts as an obstacle another boat can run into
+        fig = env.unwrapped.episode_figures()
+        contact.append(fig.boat_contact)
+        now = round(float(fig.time_s.max()), 6)  # the env sums dt: drop its float noise
         t.append(now)
-        blocks.append(int(core.n_filled))
-        energy.append(float(core.energy.sum()))
-        if core.success and not math.isfinite(build_time):
+        blocks.append(fig.blocks_placed)
+        energy.append(float(fig.energy_j.sum()))
+        if fig.success and not math.isfinite(build_time):
             build_time = now
     env.close()
-    ok = bool(core.success)
+    fig = env.unwrapped.episode_figures()
     contact_a = np.asarray(contact, dtype=bool).reshape(-1, K)
     rec = {
-        "build_time_s": build_time if ok else math.nan,
-        "success_rate": float(ok),
-        "blocks_placed": float(core.n_filled),
+        "build_time_s": build_time if fig.success else math.nan,
+        "success_rate": float(fig.success),
+        "blocks_placed": float(fig.blocks_placed),
         "collisions": float(contact_onsets(contact_a)),
-        "energy_j": float(core.energy.sum()),
+        "energy_j": float(fig.energy_j.sum()),
     }
     t_a = np.asarray(t)
     keep = thin(len(t_a))
@@ -277,7 +292,9 @@ def run_fleet_episode(spec: Any) -> dict[str, Any]:
         "energy_j": rounded(np.asarray(energy)[keep], 3),
         "boats_in_contact": contact_a.sum(axis=1)[keep].astype(int).tolist(),
     }
-    return record(spec, len(t_a), ok, rec, t_wall, trace, boats=spec.boats, layout=spec.layout)
+    return record(
+        spec, len(t_a), fig.success, rec, t_wall, trace, boats=spec.boats, layout=spec.layout
+    )
 
 
 # ---------------------------------------------------------------------- scaling and target

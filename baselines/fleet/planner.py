@@ -82,10 +82,14 @@ class FleetPlanner(RightOfWay):
         max_working: boats at work at once (2; at most ``K``); the others park clear of the
             work.
 
+    Both read the env's controller observations (``obs_mode="controller"``).
     ``act(observations)`` keeps the memory in the object (reset on ``env.reset``: call
     :meth:`reset`, or it is reset when the observations hold every agent at ``t = 0``);
     ``predict(observation_dict, state, episode_start)`` takes and returns it explicitly.
     """
+
+    #: the env's observation this planner reads (the benchmark makes the env with it)
+    obs_mode = "controller"
 
     def __init__(self, env: Any, controller: Any = "pid", **options: Any) -> None:
         from transboat_gym.envs.spec import BoatSpec
@@ -359,19 +363,12 @@ class FleetPlanner(RightOfWay):
         return out, state
 
     def act(self, observations: dict[str, Any]) -> dict[str, np.ndarray]:
-        """``{agent: action}`` for the live agents; the memory is kept here (a new episode:
-        :meth:`reset`, or observations of every agent at ``t = 0``).
-
-        ``observations`` are the env's: controller observations, or on an env in the default
-        observation mode its task observations, completed with the same fleet state through
-        the env's public ``fleet_observation()``."""
+        """``{agent: action}`` for the live agents, from the env's controller observations;
+        the memory is kept here (a new episode: :meth:`reset`, or observations of every agent
+        at ``t = 0``)."""
         if isinstance(observations, dict) and observations:
-            if not all(isinstance(o, dict) for o in observations.values()):
-                read = getattr(self.env, "fleet_observation", None)
-                fleet = (read or self.env.unwrapped.fleet_observation)()
-                observations = {a: {"task": o, **fleet} for a, o in observations.items()}
             first = next(iter(observations.values()))
-            t = np.asarray(first.get("time_s", 1.0))
+            t = np.asarray(first.get("time_s", 1.0) if isinstance(first, dict) else 1.0)
             if self._state is not None and len(observations) == self.K and not np.any(t):
                 self._state = None
         actions, self._state = self.predict(observations, self._state)

@@ -73,12 +73,15 @@ def test_seeded_runs_reproduce():
     np.testing.assert_array_equal(a["trace"], b["trace"])
 
 
-def test_the_task_observation_mode_drives_the_same_fleet():
-    """On an env in the default mode ``act`` completes the task observations with the env's
-    ``fleet_observation()``: the same data, so the same run step for step."""
-    a, b = _episode(seed=3), _episode(seed=3, obs_mode="task")
-    assert a["steps"] == b["steps"]
-    np.testing.assert_array_equal(a["trace"], b["trace"])
+def test_the_task_observation_alone_is_a_clear_error():
+    """The planner reads the fleet's state from its observations: an env in the default mode
+    does not give it, and both entry points say how to get it."""
+    env = construction_v0.parallel_env(n_boats=2, n_blocks=2)
+    obs, _ = env.reset(seed=1)
+    planner = FleetPlanner(env)
+    for call in (planner.act, planner.predict):
+        with pytest.raises(ValueError, match="obs_mode='controller'"):
+            call(obs)
 
 
 def test_predict_matches_act_and_has_sb3_signature():
@@ -138,7 +141,7 @@ def test_bad_input_is_a_clear_error():
         FleetPlanner(gym.make("TransBoat/Bridge-v0"))
     with pytest.raises(ValueError, match="construction_v0"):
         FleetPlanner(object())
-    env = construction_v0.parallel_env(n_boats=2, n_blocks=2)
+    env = construction_v0.parallel_env(n_boats=2, n_blocks=2, obs_mode="controller")
     with pytest.raises(ValueError, match=r"unknown controller 'lqr'.*nmpc.*pid"):
         FleetPlanner(env, controller="lqr")
     with pytest.raises(ValueError, match="unknown FleetPlanner option"):
@@ -152,13 +155,15 @@ def test_bad_input_is_a_clear_error():
     with pytest.raises(ValueError, match="unknown agents"):
         planner.act({"boat_9": obs["boat_0"]})
     with pytest.raises(ValueError, match="must be 75 finite"):
-        planner.act({"boat_0": np.zeros(3)})
+        planner.act({"boat_0": {**obs["boat_0"], "task": np.zeros(3)}})
     with pytest.raises(ValueError, match="dict"):
         planner.act(np.zeros((2, 10)))
 
 
 def test_a_boat_lost_at_the_wall_hands_its_block_and_slot_on():
-    env = construction_v0.parallel_env(n_boats=2, n_blocks=2, layout="bridge")
+    env = construction_v0.parallel_env(
+        n_boats=2, n_blocks=2, layout="bridge", obs_mode="controller"
+    )
     obs, _ = env.reset(seed=0)
     q0 = np.zeros((2, 6))
     q0[0, :3] = env.fleet_observation()["q"][0, :3]  # boat_0 where seed 0 puts it
@@ -178,7 +183,9 @@ def test_a_boat_lost_at_the_wall_hands_its_block_and_slot_on():
 
 def test_the_nmpc_below_the_fleet_planner_builds_too():
     pytest.importorskip("casadi")
-    env = construction_v0.parallel_env(n_boats=2, n_blocks=2, layout="bridge")
+    env = construction_v0.parallel_env(
+        n_boats=2, n_blocks=2, layout="bridge", obs_mode="controller"
+    )
     obs, _ = env.reset(seed=0)
     planner = FleetPlanner(env, controller="nmpc")
     touched = 0
