@@ -19,7 +19,7 @@ of that start. They apply to this reset only (autoresets draw as usual).
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -28,6 +28,9 @@ from gymnasium.vector.utils import batch_space
 
 from ..validation import check_positive, reject_unknown
 from .spec import BoatSpec, ObsMode, controller_space, parse_obs_mode
+
+if TYPE_CHECKING:
+    from ..render.scene import Scene
 
 #: The options ``reset(options=...)`` takes.
 RESET_OPTIONS = ("q0", "expansion_m")
@@ -254,6 +257,14 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
                 self.render_mode, fps=self.metadata["render_fps"], params=self.core.params
             )
         return self._renderer.render(self.core.scene(0))
+
+    def scene(self) -> Scene:
+        """The current frame as a :class:`~transboat_gym.render.Scene` (what :meth:`render`
+        draws: the boat, the task's targets, docks, blocks and slots, the waves), for a viewer
+        or a check of one's own; needs no ``render_mode`` and no pygame."""
+        if not self._rngs:
+            raise RuntimeError("call reset() before scene()")
+        return self.core.scene(0)
 
     def close(self):
         if self._renderer is not None:

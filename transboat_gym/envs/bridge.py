@@ -204,6 +204,37 @@ class BridgeCore(BoatBatch):
             self.obs_low, self.obs_high, self.obs,
         )  # fmt: skip
 
+    def place_boat(self, i: int, q: Any, attitude: Any = None) -> None:
+        """Put boat ``i`` at the state ``q (6,)`` [m, m, rad, m/s, m/s, rad/s] (and, if given,
+        roll and pitch ``(2,)`` [rad], at rest) directly, mid-episode, for tests and scripted
+        scenarios (:meth:`BoatBatch.place`); the observation follows. The task's state is kept:
+        a carried block comes along at the next step, a boat held at the bridge stays held, and
+        the progress term's potential is the old one (the next step's ``progress`` pays the
+        move)."""
+        q = np.asarray(q, dtype=np.float64)
+        if q.shape != (6,) or not np.isfinite(q).all():
+            raise ValueError(f"q must be 6 finite numbers [x, y, psi, u, v, r], got {q!r}")
+        att = None if attitude is None else np.reshape(attitude, (1, 2))
+        self.place(np.array([i], dtype=np.int64), q[None], att)
+        self._observe()
+
+    def place_block(self, i: int, qb: Any) -> None:
+        """Put env ``i``'s active block (the one to fetch next) at the state ``qb (6,)`` [m, m,
+        rad, m/s, m/s, rad/s] directly, mid-episode, for tests and scripted scenarios; the
+        observation follows, the progress term's potential is the old one. The next step moves
+        it on as usual (a block left within tolerance of its slot attaches). Raises
+        ``ValueError`` on a bad state, while the block is carried (it moves with the boat:
+        place the boat) and when the bridge is complete (no block is left)."""
+        qb = np.asarray(qb, dtype=np.float64)
+        if qb.shape != (6,) or not np.isfinite(qb).all():
+            raise ValueError(f"qb must be 6 finite numbers [x, y, psi, u, v, r], got {qb!r}")
+        if not self.active[i]:
+            raise ValueError("the bridge is complete: no block is left to place")
+        if self.carrying[i]:
+            raise ValueError("the carried block moves with the boat: place the boat instead")
+        self.qb[:, i] = qb
+        self._observe()
+
     # ------------------------------------------------------------------ info
     def placement_error(self) -> np.ndarray:
         """Mean distance of each env's placed blocks from their slots ``(N,)`` [m] (0: none)."""
@@ -374,6 +405,28 @@ class BridgeEnv(CoreEnv):
 
     core_class = BridgeCore
     options = _OPTIONS
+
+    def place_boat(self, q: Any, attitude: Any = None) -> tuple[Any, dict[str, Any]]:
+        """Put the boat at the state ``q (6,)`` [m, m, rad, m/s, m/s, rad/s] (and, if given,
+        roll and pitch ``(2,)`` [rad]) mid-episode, for scripted scenarios
+        (:meth:`BridgeCore.place_boat`: the task's state is kept). Returns the observation and
+        info of that state, as ``reset`` does. To start an episode somewhere, use the reset
+        option ``q0``. Raises ``ValueError`` on a bad state, and on hardware."""
+        if not self._rngs:
+            raise RuntimeError("call reset() before place_boat()")
+        self.core.place_boat(0, q, attitude)
+        return self._observer.one(0), self.core.info(0)
+
+    def place_block(self, qb: Any) -> tuple[Any, dict[str, Any]]:
+        """Put the active block (the one to fetch next, ``info["block_q"]``) at the state
+        ``qb (6,)`` [m, m, rad, m/s, m/s, rad/s] mid-episode, for scripted scenarios
+        (:meth:`BridgeCore.place_block`). Returns the observation and info of that state.
+        Raises ``ValueError`` on a bad state, while the block is carried and when the bridge
+        is complete."""
+        if not self._rngs:
+            raise RuntimeError("call reset() before place_block()")
+        self.core.place_block(0, qb)
+        return self._observer.one(0), self.core.info(0)
 
 
 class BridgeVectorEnv(CoreVectorEnv):

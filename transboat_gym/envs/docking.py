@@ -300,6 +300,18 @@ class DockingEnv(CoreEnv):
     core_class = DockingCore
     options = _OPTIONS
 
+    def place_boat(self, q: Any, attitude: Any = None) -> tuple[Any, dict[str, Any]]:
+        """Put the boat at the state ``q (6,)`` [m, m, rad, m/s, m/s, rad/s] (and, if given,
+        roll and pitch ``(2,)`` [rad], at rest) mid-episode, for scripted scenarios
+        (:meth:`DockingCore.place_boat`: the phase, retries and docked flag are kept, the
+        reward's potential restarts there). Returns the observation and info of that state, as
+        ``reset`` does. To start an episode somewhere, use the reset option ``q0``. Raises
+        ``ValueError`` on a bad state, and on hardware (the real boat cannot be moved)."""
+        if not self._rngs:
+            raise RuntimeError("call reset() before place_boat()")
+        self.core.place_boat(0, q, attitude)
+        return self._observer.one(0), self.core.info(0)
+
 
 class DockingVectorEnv(CoreVectorEnv):
     """``num_envs`` docking boats stepped in one batched kernel call (native vector env).
