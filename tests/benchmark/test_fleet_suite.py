@@ -145,7 +145,9 @@ def test_the_builtin_fleet_suite_and_its_row_keys():
     other = suites.expand(suite_file.get_suite("quick"))[0]
     assert len(json.loads(other.id)) == 6 and len(other.row_key) == 4
     assert all("boats" not in t.as_dict() for t in suite_file.get_suite("quick").tasks)
-    assert fleet.MAX_BOATS == __import__("transboat_gym.multiagent.core").multiagent.core.MAX_BOATS
+    from transboat_gym.multiagent.core import MAX_BOATS
+
+    assert fleet.MAX_BOATS == MAX_BOATS
     # neither the paper nor the quick suite runs a fleet
     for name in ("paper", "quick"):
         assert all(t.kind != "fleet" for t in suite_file.get_suite(name).tasks)

@@ -112,14 +112,15 @@ def test_vector_env_equals_single_envs_step_for_step(options, n, steps, max_step
 
 
 def make(**options):
+    """The env reset with seed 0, its reset info and its ``BoatSpec``."""
     env = gym.make(ID, **options)
-    env.reset(seed=0)
-    return env, env.unwrapped.core
+    _, info = env.reset(seed=0)
+    return env, info, env.get_wrapper_attr("boat_spec")
 
 
 def test_free_block_with_no_forces_stays_still():
-    env, core = make()
-    q0 = core.qb[:, 0].copy()
+    env, info, _ = make()
+    q0 = info["block_q"].copy()
     for _ in range(100):
         _, _, _, _, info = env.step(np.zeros(5))  # magnet off, boat idle
     np.testing.assert_array_equal(info["block_q"], q0)
@@ -130,11 +131,13 @@ def test_block_velocity_decays_by_its_own_damping(drag_coefficient):
     """A free block's surge obeys m11 u' = -X_u u - X_uu |u| u: exponential for the linear
     part, ``a u0 e^{-at} / (a + b u0 (1 - e^{-at}))`` with the quadratic one."""
     block = BlockParams() if drag_coefficient is None else BlockParams(drag_coefficient=0.0)
-    env, core = make(block=block)
+    env, info, _ = make(block=block)
     m11, _, m66, xu, _, nr = block.hydro()
     x_uu = block.quadratic()[0]
     u0, r0 = 0.3, 0.4
-    core.qb[3, 0] = u0
+    qb = info["block_q"].copy()
+    qb[3] = u0
+    env.unwrapped.place_block(qb)
     for _ in range(30):
         _, _, _, _, info = env.step(np.zeros(5))
     a, b, t = xu / m11, x_uu / m11, 3.0
@@ -143,15 +146,18 @@ def test_block_velocity_decays_by_its_own_damping(drag_coefficient):
     assert info["block_q"][3] == pytest.approx(expected, rel=1e-6 if b == 0 else 1e-5)
     assert info["block_q"][4] == 0.0 and info["block_q"][5] == 0.0
     if drag_coefficient == 0.0:  # pure yaw: r(t) = r0 exp(-N_r t / m66)
-        core.qb[3:, 0] = [0.0, 0.0, r0]
+        qb = info["block_q"].copy()
+        qb[3:] = [0.0, 0.0, r0]
+        env.unwrapped.place_block(qb)
         for _ in range(10):
             _, _, _, _, info = env.step(np.zeros(5))
         assert info["block_q"][5] == pytest.approx(r0 * math.exp(-nr / m66 * 1.0), rel=1e-6)
 
 
-def put_block_at_slot(core, dx=0.0, dy=0.0, dpsi=0.0, k=0):
-    core.qb[:3, 0] = core.slots[k] + [dx, dy, dpsi]
-    core.qb[3:, 0] = 0.0
+def put_block_at_slot(env, dx=0.0, dy=0.0, dpsi=0.0, k=0):
+    """Put the active block at rest at slot ``k`` (of the env's ``BoatSpec``) plus an offset."""
+    slots = env.get_wrapper_attr("boat_spec").geometry["slots"]
+    return env.unwrapped.place_block(np.r_[slots[k] + [dx, dy, dpsi], 0.0, 0.0, 0.0])
 
 
 @pytest.mark.parametrize(
@@ -171,92 +177,101 @@ def put_block_at_slot(core, dx=0.0, dy=0.0, dpsi=0.0, k=0):
     ],
 )
 def test_block_attaches_only_at_its_slot_within_tolerance(dx, dy, dpsi_deg, attaches):
-    env, core = make()
-    put_block_at_slot(core, dx, dy, math.radians(dpsi_deg))
+    env, _, spec = make()
+    put_block_at_slot(env, dx, dy, math.radians(dpsi_deg))
     _, _, _, _, info = env.step(np.zeros(5))
     assert info["blocks_placed"] == int(attaches)
     if attaches:  # the magnets close the gap along the bridge (y); the offset across stays
         assert info["placement_error_m"] == pytest.approx(abs(dx), abs=1e-12)
         assert info["reward_terms"]["placement"] == 50.0
-        np.testing.assert_array_equal(info["block_q"][:3], core._D[:3])  # the next one appears
+        d = spec.geometry["design"]
+        pickup = [d.pickup_x_m, d.pickup_y_m, d.pickup_heading_rad]
+        np.testing.assert_array_equal(info["block_q"][:3], pickup)  # the next one appears
         _, _, _, _, info = env.step(np.zeros(5))  # once attached it stays: one placed, fixed
         assert info["blocks_placed"] == 1
-        pose = core.slots[0] + [dx, 0.0, math.radians(dpsi_deg)]
-        np.testing.assert_array_equal(core.placed[0, 0], pose)
+        pose = spec.geometry["slots"][0] + [dx, 0.0, math.radians(dpsi_deg)]
+        placed = env.unwrapped.scene().blocks[0]
+        assert placed.attached
+        np.testing.assert_array_equal(placed.pose, pose)
     else:
         assert info["reward_terms"]["placement"] == 0.0
 
 
 def test_scripted_placement_counts_blocks_and_completes_the_bridge():
-    env, core = make()
+    env, _, _ = make()
     for k in range(6):
-        put_block_at_slot(core, k=k, dx=0.01, dy=-0.02)
+        put_block_at_slot(env, k=k, dx=0.01, dy=-0.02)
         _, reward, term, _, info = env.step(np.zeros(5))
         assert info["blocks_placed"] == k + 1
         assert info["placement_error_m"] == pytest.approx(0.01)
         assert info["reward_terms"]["placement_error"] == pytest.approx(-2.5)
         assert term == (k == 5) and info["is_success"] == (k == 5)
-    assert not core.active[0]  # no block left to fetch
+    blocks = env.unwrapped.scene().blocks  # no block left to fetch: all six attached
+    assert len(blocks) == 6 and all(b.attached for b in blocks)
+    with pytest.raises(ValueError, match="no block is left"):
+        put_block_at_slot(env)
     assert reward == pytest.approx(50.0 - 2.5)  # no progress paid across the change of target
 
 
-def capture(env, core, l=0.0):
+def capture(env):
     """Step once with the magnet on from the docked start; the block is then on the magnet."""
-    _, _, _, _, info = env.step(np.r_[np.zeros(len(core.action_names) - 1), 1.0])
+    _, _, _, _, info = env.step(np.r_[np.zeros(env.action_space.shape[0] - 1), 1.0])
     assert info["carrying"] and info["reward_terms"]["pickup"] == 10.0
     return info
 
 
 def test_capture_needs_the_magnet_and_the_envelope():
-    env, core = make(design=docked_design())
+    env, _, _ = make(design=docked_design())
     _, _, _, _, info = env.step(np.zeros(5))  # magnet off: nothing happens
     assert not info["carrying"]
-    q = core.q[:, 0].copy()
+    q = info["q"].copy()
     q[1] += 0.03  # 3 cm sideways: outside the damper's 2.5 cm
-    core.place(0, q)
+    env.unwrapped.place_boat(q)
     _, _, _, _, info = env.step(np.r_[np.zeros(4), 1.0])
     assert not info["carrying"]
-    q = core.q[:, 0].copy()
+    q = info["q"].copy()
     q[1] -= 0.03
     q[3:] = 0.0
-    core.place(0, q)
-    capture(env, core)
+    env.unwrapped.place_boat(q)
+    capture(env)
 
 
 def test_magnet_pulls_block_and_boat_together():
-    env, core = make(design=docked_design())
-    q = core.q[:, 0].copy()
+    env, info, _ = make(design=docked_design())
+    q = info["q"].copy()
     q[0] += 0.05  # a 5 cm gap: beyond the envelope, within the magnet's 6 cm reach
-    env.reset(seed=0, options={"q0": q})
-    boat_x, block_x = core.q[0, 0], core.qb[0, 0]
+    _, info = env.reset(seed=0, options={"q0": q})
+    boat_x, block_x = info["q"][0], info["block_q"][0]
     _, _, _, _, info = env.step(np.r_[np.zeros(4), 1.0])
     assert not info["carrying"]
-    assert core.q[0, 0] < boat_x and core.q[3, 0] > 0  # the boat (heading pi) moves to -x
-    assert core.qb[0, 0] > block_x  # the block to +x: toward each other
+    q, qb = info["q"], info["block_q"]
+    assert q[0] < boat_x and q[3] > 0  # the boat (heading pi) moves to -x
+    assert qb[0] > block_x  # the block to +x: toward each other
     # the pull acts along the line of centres: no sideways motion, no turning
-    assert abs(core.q[1, 0]) < 1e-12 and abs(core.qb[1, 0]) < 1e-12
+    assert abs(q[1]) < 1e-12 and abs(qb[1]) < 1e-12
 
 
-def rigid_offset(core):
-    """The carried block's pose in the boat's body frame."""
-    x, y, psi = core.q[:3, 0]
+def rigid_offset(info):
+    """The carried block's pose in the boat's body frame (from an ``info``)."""
+    q, qb = info["q"], info["block_q"]
+    x, y, psi = q[:3]
     c, s = math.cos(psi), math.sin(psi)
-    dx, dy = core.qb[0, 0] - x, core.qb[1, 0] - y
-    return np.array([c * dx + s * dy, -s * dx + c * dy, (core.qb[2, 0] - psi) % (2 * math.pi)])
+    dx, dy = qb[0] - x, qb[1] - y
+    return np.array([c * dx + s * dy, -s * dx + c * dy, (qb[2] - psi) % (2 * math.pi)])
 
 
 def test_carried_block_moves_with_the_boat_as_one_body():
     block = BlockParams(drag_coefficient=0.0)  # linear: the combined body's surge is analytic
-    env, core = make(design=docked_design(), block=block)
-    capture(env, core)
+    env, _, spec = make(design=docked_design(), block=block)
+    info = capture(env)
     offset = np.array([ARM + block.width_m / 2, 0.0, math.pi / 2])
-    np.testing.assert_allclose(rigid_offset(core), offset, atol=1e-12)
-    f = 0.2 * core.f_neg[1]  # astern (away from the wall behind the block) on 2 and 4
-    a4 = -f / core.f_neg[3]  # equal forces: pure surge
+    np.testing.assert_allclose(rigid_offset(info), offset, atol=1e-12)
+    f = 0.2 * spec.f_neg[1]  # astern (away from the wall behind the block) on 2 and 4
+    a4 = -f / spec.f_neg[3]  # equal forces: pure surge
     energy = 0.0
     for _ in range(40):
         _, _, term, _, info = env.step(np.array([0.0, -0.2, 0.0, a4, 1.0]))
-        np.testing.assert_allclose(rigid_offset(core), offset, atol=1e-12)
+        np.testing.assert_allclose(rigid_offset(info), offset, atol=1e-12)
         energy += 0.1 * 2 * f * abs(info["q"][3])  # sum |f_i u_i| dt
     assert info["carrying"] and not term
     _, m22, _, _, yv, _ = block.hydro()
@@ -268,9 +283,9 @@ def test_carried_block_moves_with_the_boat_as_one_body():
 
 def test_releasing_leaves_the_block_floating():
     block = BlockParams(drag_coefficient=0.0)
-    env, core = make(design=docked_design(), block=block)
-    capture(env, core)
-    push = np.array([0.0, -0.3, 0.0, -0.3 * core.f_neg[1] / core.f_neg[3], 1.0])  # astern
+    env, _, spec = make(design=docked_design(), block=block)
+    capture(env)
+    push = np.array([0.0, -0.3, 0.0, -0.3 * spec.f_neg[1] / spec.f_neg[3], 1.0])  # astern
     for _ in range(20):
         env.step(push)
     _, _, _, _, info = env.step(np.r_[push[:4], -1.0])  # magnet off: let go
@@ -289,12 +304,12 @@ def test_releasing_leaves_the_block_floating():
 
 
 def test_assembly_docks_the_boat_to_the_bridge_until_the_magnet_is_off():
-    env, core = make(design=docked_design())
-    capture(env, core)
+    env, _, spec = make(design=docked_design())
+    capture(env)
     # carry it to slot 0: put the boat where the carried block sits 1 cm off the bridge's line
     d = ARM + BlockParams().width_m / 2
-    sx, sy, _ = core.slots[0]
-    core.place(0, [sx - d - 0.01, sy, 0.0, 0.0, 0.0, 0.0])
+    sx, sy, _ = spec.geometry["slots"][0]
+    env.unwrapped.place_boat([sx - d - 0.01, sy, 0.0, 0.0, 0.0, 0.0])
     _, _, _, _, info = env.step(np.r_[np.zeros(4), 1.0])
     assert info["blocks_placed"] == 1 and info["docked"] and not info["carrying"]
     assert info["placement_error_m"] == pytest.approx(0.01)
@@ -305,17 +320,18 @@ def test_assembly_docks_the_boat_to_the_bridge_until_the_magnet_is_off():
     env.step(np.r_[np.ones(4), -1.0])  # magnet off: free again
     _, _, _, _, info = env.step(np.r_[np.ones(4), -1.0])
     assert not info["docked"] and not np.array_equal(info["q"], held)
-    assert core.placed[0, 0, 0] == pytest.approx(sx - 0.01)  # the block stays where it attached
+    placed = env.unwrapped.scene().blocks[0]  # the block stays where it attached
+    assert placed.attached and placed.pose[0] == pytest.approx(sx - 0.01)
 
 
 def test_collision_and_wall_penalties():
-    env, core = make()
-    q = core.q[:, 0].copy()
-    q[:2] = core.qb[:2, 0]  # the hull over the pickup block
+    env, info, _ = make()
+    q = info["q"].copy()
+    q[:2] = info["block_q"][:2]  # the hull over the pickup block
     env.reset(seed=0, options={"q0": q})
     _, _, term, _, info = env.step(np.zeros(5))
     assert info["reward_terms"]["collision"] == -0.5 and not term
-    core.place(0, [2.5, 0.0, 0.0, 0.0, 0.0, 0.0])  # hull past the wall at x = 3 m
+    env.unwrapped.place_boat([2.5, 0.0, 0.0, 0.0, 0.0, 0.0])  # hull past the wall at x = 3 m
     _, _, term, _, info = env.step(np.zeros(5))
     assert term and info["reward_terms"]["wall"] == -20.0 and not info["is_success"]
 
@@ -335,7 +351,7 @@ def test_rgb_array_render():
     env.step(np.r_[np.zeros(4), 1.0])
     frame = env.render()
     assert frame.shape == (600, 600, 3) and frame.dtype == np.uint8
-    scene = env.unwrapped.core.scene(0)
+    scene = env.unwrapped.scene()
     assert scene.bridge_slots.shape == (6, 3) and scene.blocks[0].carried
     env.close()
 
@@ -381,17 +397,51 @@ def test_bad_parameters_raise(make_bad, match):
 
 
 def test_bad_actions_raise():
-    env, core = make(design=docked_design())
-    before = env.step(np.zeros(5))[4]
+    (env, _, _), (twin, _, _) = make(design=docked_design()), make(design=docked_design())
+    for e in (env, twin):  # the twin never sees the rejected action
+        e.step(np.zeros(5))
     with pytest.raises(ValueError, match="action must be finite"):
         env.step(np.array([0.0, np.nan, 0.0, 0.0, 1.0]))
-    after = core.info(0)  # a rejected action changes nothing: no capture either
-    np.testing.assert_array_equal(after["q"], before["q"])
-    np.testing.assert_array_equal(after["block_q"], before["block_q"])
-    assert after["time_s"] == before["time_s"] and not after["carrying"]
+    # a rejected action changes nothing: no capture either (the magnet stays off)
+    after, same = env.step(np.zeros(5)), twin.step(np.zeros(5))
+    np.testing.assert_array_equal(after[0], same[0])
+    np.testing.assert_array_equal(after[4]["q"], same[4]["q"])
+    np.testing.assert_array_equal(after[4]["block_q"], same[4]["block_q"])
+    assert after[1:4] == same[1:4] and after[4]["time_s"] == same[4]["time_s"]
+    assert not after[4]["carrying"]
     with pytest.raises(ValueError, match=r"action must have shape \(5,\)"):
         env.step(np.zeros(4))
     venv = BridgeVectorEnv(num_envs=2)
     venv.reset(seed=0)
     with pytest.raises(ValueError, match=r"action must have shape \(2, 5\)"):
         venv.step(np.zeros(5))
+
+
+def test_placing_mid_episode_gives_the_observation_of_that_state():
+    env, info, _ = make(design=docked_design())
+    twin = gym.make(ID, design=docked_design())
+    q = info["q"] + [0.3, -0.2, 0.1, 0.0, 0.0, 0.0]
+    obs, placed = env.unwrapped.place_boat(q)
+    np.testing.assert_array_equal(placed["q"], q)
+    np.testing.assert_array_equal(obs, twin.reset(seed=0, options={"q0": q})[0])  # reset's
+    qb = info["block_q"] + [0.0, 0.1, 0.2, 0.0, 0.0, 0.0]
+    obs_b, placed = env.unwrapped.place_block(qb)
+    np.testing.assert_array_equal(placed["block_q"], qb)
+    assert not np.array_equal(obs_b, obs)  # the block's offset is in the observation
+    assert env.observation_space.contains(obs_b)
+
+
+def test_bad_placements_raise():
+    env = gym.make(ID, design=docked_design())
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before place_block"):
+        env.unwrapped.place_block(np.zeros(6))
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before scene"):
+        env.unwrapped.scene()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="qb must be 6 finite numbers"):
+        env.unwrapped.place_block([0.0, 0.0, np.nan, 0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="q must be 6 finite numbers"):
+        env.unwrapped.place_boat(np.zeros(5))
+    capture(env)
+    with pytest.raises(ValueError, match="the carried block moves with the boat"):
+        env.unwrapped.place_block(np.zeros(6))

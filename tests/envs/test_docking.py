@@ -9,6 +9,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from transboat_gym.envs.docking import DockingEnv, DockingVectorEnv
+from transboat_gym.envs.spec import boat_specs
 from transboat_gym.tasks import docking as task
 from transboat_gym.tasks.docking import DOCKING_TERMS, DockingParams
 
@@ -27,9 +28,15 @@ _L0 = 0.4435
 _OBS = {name: k for k, name in enumerate(task.DOCKING_OBS)}
 
 
-def pd(obs, core, magnet=True, push_m=0.0, vmax=(0.3, 0.05)):
+def spec_of(env):
+    """The ``BoatSpec`` (thruster limits, form, the dock's geometry) of a single or vector env."""
+    return boat_specs(env)[0]
+
+
+def pd(obs, spec, magnet=True, push_m=0.0, vmax=(0.3, 0.05)):
     """A scripted controller on the observation: a speed-limited PD to R1, then to R2 (pushed
-    ``push_m`` further toward the dock), yaw to the docked heading, magnet on near the dock."""
+    ``push_m`` further toward the dock), yaw to the docked heading, magnet on near the dock;
+    ``spec`` is the env's ``BoatSpec``."""
     o = np.atleast_2d(obs).astype(np.float64)
     phase = o[:, 14:17].argmax(axis=1)
     err = o[:, 0:2].copy()
@@ -42,9 +49,9 @@ def pd(obs, core, magnet=True, push_m=0.0, vmax=(0.3, 0.05)):
     N = -8.0 * e - 10.0 * o[:, _OBS["r"]]
     k = N / (4.0 * (o[:, _OBS["l"]] + _L0))
     f = np.stack([Y / 2 - k, X / 2 - k, Y / 2 + k, X / 2 + k], axis=1)
-    a = np.clip(np.where(f >= 0, f / core.f_pos, f / core.f_neg), -1.0, 1.0)
+    a = np.clip(np.where(f >= 0, f / spec.f_pos, f / spec.f_neg), -1.0, 1.0)
     on = (phase >= 1) | (o[:, _OBS["gap"]] < 0.15) if magnet else np.zeros(len(o), bool)
-    free = [np.ones((len(o), 1))] if core.form.free else []
+    free = [np.ones((len(o), 1))] if spec.form.free else []
     cols = [a, *free, np.where(on, 1.0, -1.0)[:, None]]
     out = np.hstack(cols)
     return out[0] if np.ndim(obs) == 1 else out
@@ -52,9 +59,9 @@ def pd(obs, core, magnet=True, push_m=0.0, vmax=(0.3, 0.05)):
 
 def run_pd(env, seed, steps=3000, **kw):
     obs, info = env.reset(seed=seed)
-    core = env.unwrapped.core
+    spec = spec_of(env)
     for _ in range(steps):
-        obs, _, term, trunc, info = env.step(pd(obs, core, **kw))
+        obs, _, term, trunc, info = env.step(pd(obs, spec, **kw))
         if term or trunc:
             break
     return info, term
@@ -63,23 +70,23 @@ def run_pd(env, seed, steps=3000, **kw):
 def place(env, gap=0.01, lat=0.01, yaw=0.1, closing=0.05, roll=0.0, pitch=0.0):
     """Put the boat so that its interface is at ``gap, lat`` [m] from the face, yaw error
     ``yaw``, closing at ``closing`` [m/s]; roll and pitch are set as given (they persist in
-    an env made with ``attitude=False``, which does not simulate them in calm water)."""
-    env.reset(seed=0)
-    core = env.unwrapped.core
-    d = core.docking
+    an env made with ``attitude=False``, which does not simulate them in calm water).
+    Returns the info of that start."""
+    _, info = env.reset(seed=0)
+    d = spec_of(env).geometry["docking"]
     n = np.array([np.cos(d.dock_heading_rad), np.sin(d.dock_heading_rad)])
     t = np.array([-n[1], n[0]])
     psi = d.dock_heading_rad + np.pi + yaw
-    a = core.l[0] + _L0 + d.interface_offset_m
+    a = info["expansion_m"] + _L0 + d.interface_offset_m
     p = np.array([d.dock_x_m, d.dock_y_m]) + gap * n + lat * t
     centre = p - a * np.array([np.cos(psi), np.sin(psi)])
     vel = -closing * n
     c, s = np.cos(psi), np.sin(psi)
     q = [*centre, psi, c * vel[0] + s * vel[1], -s * vel[0] + c * vel[1], 0.0]
-    env.reset(seed=0, options={"q0": q})
+    _, info = env.reset(seed=0, options={"q0": q})
     if roll or pitch:  # mid-episode placement, with roll and pitch
-        core.place_boat(0, q, [roll, pitch])
-    return core
+        _, info = env.unwrapped.place_boat(q, [roll, pitch])
+    return info
 
 
 def zero_action(env, magnet=True):
@@ -120,12 +127,11 @@ def test_seeded_runs_reproduce_exactly():
 def test_start_distribution_keeps_clear_of_walls_and_r1():
     for form in ("contracted", "expanded"):
         env = gym.make(ID, form=form)
-        core = env.unwrapped.core
         for seed in range(30):
             _, info = env.reset(seed=seed)
-            r0, r1, _ = core.waypoints(0)
+            r0, r1, _ = env.unwrapped.scene().targets  # the waypoints R0, R1, R2
             np.testing.assert_array_equal(info["q"][:3], r0)
-            assert np.abs(r0[:2]).max() <= 3.0 - 0.6 - core.l[0] - 0.2
+            assert np.abs(r0[:2]).max() <= 3.0 - 0.6 - info["expansion_m"] - 0.2
             assert np.hypot(*(r0[:2] - r1[:2])) >= 1.0
             assert r0[0] < r1[0]  # on the pool side of R1 (the dock is at x = 2.6, facing -x)
 
@@ -141,13 +147,12 @@ def test_waypoints_follow_the_expansion():
 
 def test_expansion_moves_the_interface():
     env = gym.make(ID, form="free")
-    core = place(env, gap=0.5, lat=0.0, yaw=0.0, closing=0.0)
-    gap0 = core.info(0)["gap_m"]
+    gap0 = place(env, gap=0.5, lat=0.0, yaw=0.0, closing=0.0)["gap_m"]
     act = np.array([0, 0, 0, 0, 1.0, -1.0])  # expand, magnet off, no thrust
     for _ in range(10):
         info = env.step(act)[4]
     assert info["expansion_m"] == pytest.approx(0.1)
-    np.testing.assert_allclose(info["q"][:2], core.q[:2, 0])
+    np.testing.assert_allclose(info["q"][:2], env.unwrapped.scene().boats[0].pose[:2])
     assert info["gap_m"] == pytest.approx(gap0 - 0.1, abs=1e-9)  # the bow moved 0.1 m out
 
 
@@ -202,23 +207,23 @@ def test_capture_only_inside_the_damper_envelope(case):
         assert info["phase"] == 2 and info["retries"] == 0
 
 
-def press(core, lat=0.0, yaw=0.0, magnet=True, push_m=0.05):
-    """A stiff PD on the true interface geometry: drive the interface ``push_m`` into the face at
-    lateral offset ``lat`` [m], holding the yaw error ``yaw`` [rad], at <= 5 cm/s."""
-    d = core.docking
+def press(spec, info, lat=0.0, yaw=0.0, magnet=True, push_m=0.05):
+    """A stiff PD on the true interface geometry (the env's ``BoatSpec`` and its last ``info``):
+    drive the interface ``push_m`` into the face at lateral offset ``lat`` [m], holding the yaw
+    error ``yaw`` [rad], at <= 5 cm/s."""
+    d = spec.geometry["docking"]
     n = np.array([np.cos(d.dock_heading_rad), np.sin(d.dock_heading_rad)])
     t = np.array([-n[1], n[0]])
-    info = core.info(0)
     gap, lateral, e = info["gap_m"], info["lateral_offset_m"], info["yaw_error_rad"]
     v = np.clip(-5.0 * (gap + push_m), -0.05, 0.05) * n
     v += np.clip(-5.0 * (lateral - lat), -0.05, 0.05) * t
-    psi, u, w, r = core.q[2:, 0]
+    psi, u, w, r = info["q"][2:]
     c, s = np.cos(psi), np.sin(psi)
     vb = np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]])
     X, Y = 20.0 * vb + 200.0 * (vb - [u, w])
-    k = (-60.0 * (e - yaw) - 30.0 * r) / (4.0 * (core.l[0] + _L0))
+    k = (-60.0 * (e - yaw) - 30.0 * r) / (4.0 * (info["expansion_m"] + _L0))
     f = np.array([Y / 2 - k, X / 2 - k, Y / 2 + k, X / 2 + k])
-    a = np.clip(np.where(f >= 0, f / core.f_pos, f / core.f_neg), -1.0, 1.0)
+    a = np.clip(np.where(f >= 0, f / spec.f_pos, f / spec.f_neg), -1.0, 1.0)
     return np.r_[a, 1.0 if magnet else -1.0]
 
 
@@ -232,27 +237,28 @@ def test_pressing_on_outside_the_envelope_never_captures(violation):
     (At 3 cm the magnet's centring shear, 4 N, can pull a boat in: that is a capture.)"""
     env = gym.make(ID, attitude=False)
     lat, yaw = violation.get("lat", 0.0), violation.get("yaw", 0.0)
-    core = place(env, gap=0.2, lat=lat, yaw=yaw, closing=0.0, pitch=violation.get("pitch", 0.0))
+    info = place(env, gap=0.2, lat=lat, yaw=yaw, closing=0.0, pitch=violation.get("pitch", 0.0))
+    spec = spec_of(env)
     bounces = 0
     for _ in range(300):
-        info = env.step(press(core, lat, yaw, violation.get("magnet", True)))[4]
+        info = env.step(press(spec, info, lat, yaw, violation.get("magnet", True)))[4]
         assert not info["docked"] and info["phase"] != 2
         bounces += info["reward_terms"]["bounce"] < 0
         if lat:  # the violation is held throughout (the magnet's shear would centre it)
-            assert abs(info["lateral_offset_m"]) > core.docking.capture_lateral_m
+            assert abs(info["lateral_offset_m"]) > spec.geometry["docking"].capture_lateral_m
     assert info["retries"] >= 1 and bounces == info["retries"]  # it touched, and bounced
 
 
 def test_a_fast_contact_bounces_then_a_slow_retry_docks():
     env = gym.make(ID)
-    core = place(env, gap=0.01, lat=0.0, yaw=0.0, closing=0.3)
+    place(env, gap=0.01, lat=0.0, yaw=0.0, closing=0.3)
     obs, _, term, _, info = env.step(zero_action(env))
     assert not term and not info["docked"] and info["retries"] == 1
     assert info["reward_terms"]["bounce"] == -1.0
     assert -0.15 < info["closing_speed_mps"] < 0.0  # moving away, at ~restitution x impact speed
     assert info["gap_m"] >= -1e-12  # pushed out of the dock
     for _ in range(600):
-        obs, _, term, _, info = env.step(pd(obs, core))
+        obs, _, term, _, info = env.step(pd(obs, spec_of(env)))
         if term:
             break
     assert info["docked"] and info["retries"] == 1
@@ -274,10 +280,14 @@ def test_magnet_pull_points_to_the_face_centre():
     assert task.magnet_pull(0.03, 0.0, both)[0] == pytest.approx(570 / 340 * f3)
     # in the env: the boat faces the dock at +x, so the pull is body +x, and it docks the boat
     env = gym.make(ID)
-    core = place(env, gap=0.055, lat=0.0, yaw=0.0, closing=0.0)
+    info = place(env, gap=0.055, lat=0.0, yaw=0.0, closing=0.0)
     tau, c0 = np.zeros((3, 1)), np.zeros(1)
     act = zero_action(env)[None]
-    assert task.magnet_wrench(core.q, core.l, core.attitude, act, 4, core.docked, core._P, tau, c0)
+    q, l = info["q"][:, None], np.array([info["expansion_m"]])
+    attitude = np.array([[info["roll_rad"], info["pitch_rad"]]])
+    docked = np.array([info["docked"]])
+    P = spec_of(env).geometry["docking"].pack(_L0, 0.1565)  # the env's dock, packed as above
+    assert task.magnet_wrench(q, l, attitude, act, 4, docked, P, tau, c0)  # the env's state
     assert tau[0, 0] > 0 and tau[1, 0] == pytest.approx(0.0, abs=1e-9)
     for _ in range(30):
         _, _, term, _, info = env.step(zero_action(env))
@@ -293,11 +303,11 @@ def test_magnet_pull_points_to_the_face_centre():
 def test_reward_terms_sum_to_reward():
     env = gym.make(ID)
     obs, _ = env.reset(seed=2)
-    core = env.unwrapped.core
+    spec = spec_of(env)
     seen = set()
     rng = np.random.default_rng(1)
     for k in range(3000):
-        act = pd(obs, core, push_m=0.05 if k < 400 else 0.0, magnet=k >= 400)
+        act = pd(obs, spec, push_m=0.05 if k < 400 else 0.0, magnet=k >= 400)
         if k < 100:
             act = rng.uniform(-1, 1, 5)
         obs, reward, term, _, info = env.step(act)
@@ -314,13 +324,13 @@ def test_info_keys_and_units():
     env = gym.make(ID)
     _, info = env.reset(seed=0)
     _, _, _, _, info = env.step(np.array([0.0, 1.0, 0.0, -1.0, 1.0]))
-    core = env.unwrapped.core
+    spec = spec_of(env)
     assert info["q"].shape == (6,)
-    np.testing.assert_allclose(info["thrust_n"], [0.0, core.f_pos[1], 0.0, -core.f_neg[3]])
+    np.testing.assert_allclose(info["thrust_n"], [0.0, spec.f_pos[1], 0.0, -spec.f_neg[3]])
     assert info["expansion_m"] == 0.0 and info["time_s"] == pytest.approx(0.1)
     assert info["magnet_on"] is True and info["docked"] is False and info["phase"] == 0
     assert info["retries"] == 0 and info["roll_rad"] == 0.0  # no sway thrust: no heel
-    surge = core.f_pos[1] - core.f_neg[3]  # surge thrust below the hulls lifts the bow
+    surge = spec.f_pos[1] - spec.f_neg[3]  # surge thrust below the hulls lifts the bow
     assert np.sign(info["pitch_rad"]) == np.sign(surge) and abs(info["pitch_rad"]) < 0.01
     x, y, psi = info["q"][:3]
     bow = np.array([x, y]) + (_L0 + 0.22) * np.array([np.cos(psi), np.sin(psi)])
@@ -358,7 +368,7 @@ def test_time_limit_truncates():
     ],
 )
 def test_vector_env_equals_single_envs_step_for_step(options, n, steps, max_steps, policy):
-    act = (lambda obs, venv: pd(obs, venv.unwrapped.core)) if policy == "pd" else None
+    act = (lambda obs, venv: pd(obs, spec_of(venv))) if policy == "pd" else None
     infos = assert_vector_equals_singles(
         ID, options, n, steps, max_steps, DockingVectorEnv, ("q", "docked", "retries"), act
     )
@@ -376,7 +386,7 @@ def test_sb3_vec_env_adapter_reports_terminal_observation():
     s_obs, _ = single.reset(seed=0)
     np.testing.assert_array_equal(obs[0], s_obs)
     for _ in range(400):
-        act = pd(obs, single.unwrapped.core)
+        act = pd(obs, spec_of(single))
         obs, _, done, infos = venv.step(act)
         s_obs, _, term, _, s_info = single.step(act[0])
         if done[0]:
@@ -393,7 +403,7 @@ def test_rgb_array_render():
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (600, 600, 3) and frame.dtype == np.uint8
-    scene = env.unwrapped.core.scene(0)
+    scene = env.unwrapped.scene()
     assert scene.targets.shape == (3, 3) and len(scene.docks) == 1
     env.close()
 
@@ -430,16 +440,18 @@ def test_bad_docking_params_raise(field, value, match):
 
 
 def test_bad_actions_raise():
-    env = gym.make(ID)
-    env.reset(seed=0)
-    before = env.step(np.zeros(5))[4]
+    env, twin = gym.make(ID), gym.make(ID)  # the twin never sees the rejected actions
+    for e in (env, twin):
+        e.reset(seed=0)
+        e.step(np.zeros(5))
     with pytest.raises(ValueError, match="action must be finite"):
         env.step(np.array([0.0, np.nan, 0.0, 0.0, 1.0]))
     with pytest.raises(ValueError, match="action must be finite"):
         env.step(np.array([0.0, 0.0, 0.0, 0.0, np.nan]))
-    after = env.unwrapped.core.info(0)  # a rejected action changes nothing
-    np.testing.assert_array_equal(after["q"], before["q"])
-    assert after["time_s"] == before["time_s"]
+    after, same = env.step(np.zeros(5)), twin.step(np.zeros(5))  # a rejected action changes nothing
+    np.testing.assert_array_equal(after[0], same[0])
+    np.testing.assert_array_equal(after[4]["q"], same[4]["q"])
+    assert after[1:4] == same[1:4] and after[4]["time_s"] == same[4]["time_s"]
     with pytest.raises(ValueError, match=r"action must have shape \(5,\)"):
         env.step(np.zeros(4))
     venv = DockingVectorEnv(num_envs=2)
@@ -457,3 +469,21 @@ def test_scripted_pd_docks_in_turbulent_water(form):
         assert term and info["docked"] and info["time_s"] < 120.0
         pitch.append(abs(info["pitch_rad"]))
     assert max(pitch) > 0.0  # the waves pitch the boat (and it still docked inside the face)
+
+
+def test_placing_mid_episode_gives_the_observation_of_that_state():
+    env, twin = gym.make(ID), gym.make(ID)
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before place_boat"):
+        env.unwrapped.place_boat(np.zeros(6))
+    env.reset(seed=0)
+    q = np.array([1.0, 0.5, 0.3, 0.1, 0.0, 0.0])
+    obs, info = env.unwrapped.place_boat(q)
+    np.testing.assert_array_equal(info["q"], q)
+    obs_r, info_r = twin.reset(seed=0, options={"q0": q})  # the observation of that state
+    np.testing.assert_array_equal(obs, obs_r)
+    assert info["gap_m"] == info_r["gap_m"] and info["phase"] == info_r["phase"] == 0
+    obs, info = env.unwrapped.place_boat(q, [0.01, -0.02])  # roll and pitch too
+    assert (info["roll_rad"], info["pitch_rad"]) == (0.01, -0.02)
+    assert obs[_OBS["roll"]] == pytest.approx(0.01) and obs[_OBS["pitch"]] == pytest.approx(-0.02)
+    with pytest.raises(ValueError, match="q must be 6 finite numbers"):
+        env.unwrapped.place_boat([0.0, np.inf, 0.0, 0.0, 0.0, 0.0])

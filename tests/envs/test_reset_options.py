@@ -1,5 +1,6 @@
 """The reset options ``q0`` and ``expansion_m``: the boats start exactly there, after the
-episode's own draws, with the task's outputs of that start; and the batch's one backend."""
+episode's own draws, with the task's outputs of that start. Through the public API only; what
+the batch itself holds (its parameter draws, its one backend) is ``test_boat_batch.py``'s."""
 
 from __future__ import annotations
 
@@ -8,9 +9,6 @@ import numpy as np
 import pytest
 
 import transboat_gym  # noqa: F401  (registers the ids)
-from transboat_gym.backends import SimBackend, attach_backend
-from transboat_gym.backends.env import SingleBoatBackend
-from transboat_gym.envs.physics import BatchBackend, KernelBackend, PlantBackend
 
 CASES = [
     ("TransBoat/Tracking-v0", {"trajectory": "random", "form": "free"}),
@@ -53,14 +51,16 @@ def test_q0_places_the_boat_exactly_and_keeps_the_draws(env_id, options):
     np.testing.assert_array_equal(info["q"], q0)
     assert info["expansion_m"] == l0 and info["time_s"] == 0.0
     assert placed.observation_space.contains(obs)
-    core1, core2 = plain.unwrapped.core, placed.unwrapped.core
-    np.testing.assert_array_equal(core1.coef, core2.coef)  # the same parameter draws
-    w1, w2 = core1.backend.wave_field(), core2.backend.wave_field()
+    # (the same parameter draws: test_boat_batch.py, on the batch's coefficients)
+    s1, s2 = plain.unwrapped.scene(), placed.unwrapped.scene()
+    w1, w2 = s1.wave_elevation, s2.wave_elevation
     assert (w1 is None) == (w2 is None)
-    if w1 is not None:  # the same wave realisation
-        np.testing.assert_array_equal(w1.phase_rad, w2.phase_rad)
+    if w1 is not None:  # the same wave realisation: the same sea over the pool
+        x, y = np.meshgrid(np.linspace(-3.0, 3.0, 13), np.linspace(-3.0, 3.0, 11))
+        assert np.ptp(w1(x, y)) > 0.0
+        np.testing.assert_array_equal(w1(x, y), w2(x, y))
     if env_id == "TransBoat/Docking-v0":
-        np.testing.assert_array_equal(core2.r0[0], q0[:3])  # R0 is the given start
+        np.testing.assert_array_equal(s2.targets[0], q0[:3])  # R0 is the given start
     for e in (plain, placed):
         e.step(np.zeros(e.action_space.shape, np.float32))
     # the next episode draws as without the options
@@ -118,39 +118,3 @@ def test_bad_reset_options_raise_listing_the_valid_ones():
         venv.reset(options={"q0": np.zeros(6)})
     with pytest.raises(ValueError, match="unknown reset option"):
         venv.reset(options={"seed": 1})
-
-
-def test_the_batch_holds_one_backend_and_attaching_one_writes_no_method():
-    env = gym.make("TransBoat/Tracking-v0")
-    core = env.unwrapped.core
-    assert isinstance(core.backend, KernelBackend) and isinstance(core.backend, BatchBackend)
-    dock = gym.make("TransBoat/Docking-v0").unwrapped.core  # roll and pitch: the plant
-    assert isinstance(dock.backend, PlantBackend)
-    routed = attach_backend(env, SimBackend(dt=0.1))
-    assert isinstance(core.backend, SingleBoatBackend)
-    assert all(name not in vars(core) for name in ("apply", "reset_boats", "step"))
-    # SimBackend puts the boat where the option says; a direct placement is the simulator's
-    _, info = routed.reset(seed=0, options={"q0": [0.5, 0.0, 0.0, 0.0, 0.0, 0.0]})
-    np.testing.assert_array_equal(info["q"], [0.5, 0.0, 0.0, 0.0, 0.0, 0.0])
-    with pytest.raises(ValueError, match="SimBackend cannot move its boat"):
-        core.place(0, np.zeros(6))
-    routed.close()
-    with pytest.raises(ValueError, match="a backend drives one boat"):
-        gym.make_vec(
-            "TransBoat/Tracking-v0", num_envs=2, vectorization_mode="vector_entry_point"
-        ).unwrapped.core.use_backend(SingleBoatBackend(SimBackend(dt=0.1)))
-    with pytest.raises(ValueError, match=r"must implement envs\.physics\.BatchBackend"):
-        core.use_backend(SimBackend(dt=0.1))
-
-
-def test_a_rejected_action_advances_no_clock():
-    env = gym.make("TransBoat/Tracking-v0", form="free")
-    env.reset(seed=0)
-    core = env.unwrapped.core
-    env.step(np.full(5, 0.5, np.float32))
-    before = core.t.copy(), core.steps.copy(), core.action.copy(), core.prev_action.copy()
-    with pytest.raises(ValueError, match="action must be finite"):
-        env.step(np.array([0.0, 0.0, np.inf, 0.0, 0.0]))
-    for a, b in zip(before, (core.t, core.steps, core.action, core.prev_action), strict=True):
-        np.testing.assert_array_equal(a, b)
-    np.testing.assert_array_equal(core.l_cmd, [0.25 * 1.5])

@@ -77,10 +77,10 @@ def test_info_keys_and_units():
     _, info = env.reset(seed=0)
     _, _, _, _, info = env.step(np.array([0.0, 1.0, 0.0, -1.0]))
     assert info["q"].shape == (6,)
-    core = env.unwrapped.core
-    np.testing.assert_allclose(info["thrust_n"], [0.0, core.f_pos[1], 0.0, -core.f_neg[3]])
+    spec = env.get_wrapper_attr("boat_spec")
+    np.testing.assert_allclose(info["thrust_n"], [0.0, spec.f_pos[1], 0.0, -spec.f_neg[3]])
     assert info["expansion_m"] == 0.0
-    ref = env.unwrapped.core.reference(0).position(info["time_s"])
+    ref = spec.geometry["reference"].position(info["time_s"])
     assert info["position_error_m"] == pytest.approx(np.hypot(*(ref - info["q"][:2])))
 
 
@@ -95,11 +95,11 @@ def test_zero_thrust_boat_stays_still_in_calm_water():
 def test_full_surge_reaches_the_paper_models_speed():
     env = gym.make(ID, trajectory="circle", reset_noise_m=0.0)
     env.reset(seed=0, options={"q0": [-2.0, 0.0, 0.0, 0.0, 0.0, 0.0]})  # room along +x
-    core = env.unwrapped.core
-    a4 = 0.3 * core.f_pos[1] / core.f_pos[3]  # thrusters 2 and 4 differ: equal forces, no yaw
+    f_pos = env.get_wrapper_attr("boat_spec").f_pos
+    a4 = 0.3 * f_pos[1] / f_pos[3]  # thrusters 2 and 4 differ: equal forces, no yaw
     for _ in range(40):
         _, _, term, _, info = env.step(np.array([0.0, 0.3, 0.0, a4]))
-    F = 0.6 * core.f_pos[1]
+    F = 0.6 * f_pos[1]
     m1, Xu = 22.82839307, 19.79519544  # Table II at l = 0: u(t) = F/Xu (1 - exp(-t Xu/m1))
     assert info["q"][3] == pytest.approx(F / Xu * (1 - np.exp(-4.0 * Xu / m1)), rel=1e-6)
     assert not term
@@ -210,14 +210,16 @@ def test_bad_options_raise(kwargs, match):
 
 
 def test_bad_actions_raise():
-    env = gym.make(ID)
-    env.reset(seed=0)
-    before = env.step(np.zeros(4))[4]
+    env, twin = gym.make(ID), gym.make(ID)  # the twin never sees the rejected action
+    for e in (env, twin):
+        e.reset(seed=0)
+        e.step(np.zeros(4))
     with pytest.raises(ValueError, match="action must be finite"):
         env.step(np.array([0.0, np.nan, 0.0, 0.0]))
-    after = env.unwrapped.core.info(0)  # a rejected action changes nothing
-    np.testing.assert_array_equal(after["q"], before["q"])
-    assert after["time_s"] == before["time_s"]
+    after, same = env.step(np.zeros(4)), twin.step(np.zeros(4))  # a rejected action changes nothing
+    np.testing.assert_array_equal(after[0], same[0])
+    np.testing.assert_array_equal(after[4]["q"], same[4]["q"])
+    assert after[1:4] == same[1:4] and after[4]["time_s"] == same[4]["time_s"]
     with pytest.raises(ValueError, match=r"action must have shape \(4,\)"):
         env.step(np.zeros(5))
     venv = TrackingVectorEnv(num_envs=2)

@@ -26,16 +26,17 @@ STEPS = 40
 
 
 def _pid_run(env, steps):
+    """The PID's actions ``(steps, 4)`` and the last step's info."""
     import baselines
 
     pid = baselines.PID(env)
-    obs, _ = env.reset(seed=1)
+    obs, info = env.reset(seed=1)
     state, actions = None, []
     for k in range(steps):
         a, state = pid.predict(obs, state, episode_start=np.array([k == 0]))
         actions.append(a)
-        obs, *_ = env.step(a)
-    return np.array(actions)
+        obs, _, _, _, info = env.step(a)
+    return np.array(actions), info
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +58,7 @@ def test_replaying_the_same_policy_reproduces_its_logged_commands(recorded):
     replay = ReplayBackend(recorded)
     assert isinstance(replay, Backend) and replay.dt == 0.1 and len(replay.episodes) == 1
     env = attach_backend(gym.make("TransBoat/Tracking-v0", trajectory="square"), replay)
-    _pid_run(env, STEPS)
+    _, info = _pid_run(env, STEPS)
     logged, replayed = replay.commands()
     assert logged.shape == replayed.shape == (STEPS, 4)
     assert np.abs(logged).max() > 0.5  # the policy did push
@@ -65,7 +66,7 @@ def test_replaying_the_same_policy_reproduces_its_logged_commands(recorded):
     # the env saw the logged poses: its info q is the log's
     samples = [json.loads(x) for x in recorded.read_text().splitlines()[1:]]
     assert samples[0]["reset"] is True and samples[0]["cmd_f"] is None
-    assert np.isclose(env.unwrapped.core.q[0, 0], samples[STEPS]["x"], rtol=0, atol=0)
+    assert np.isclose(info["q"][0], samples[STEPS]["x"], rtol=0, atol=0)
     with pytest.raises(EndOfLog, match=f"episode 0 has {STEPS} logged step"):
         env.step(env.action_space.sample())
     with pytest.raises(EndOfLog, match="all 1 episode"):
