@@ -3,7 +3,8 @@
 Parity: every kernel (SoA, AoS, single boat, plant) equals ``fossen.step_reference`` to 1e-12
 relative, the polynomial ``sincos`` equals numpy's to 1e-15 absolute. Contracts of the public
 ``step``: ``ValueError`` naming the argument, broadcasting, inputs untouched, float64 out.
-Timing lives in ``benchmarks/bench_dynamics.py``.
+Timing lives in ``benchmarks/bench_dynamics.py``. The kernels' own tests: they read the
+module's private constants and numba dispatchers (``_P1``, ``_drive``) on purpose.
 """
 
 from __future__ import annotations

@@ -80,7 +80,8 @@ def test_default_design_numbers():
     assert math.degrees(MECH.theta1_contracted_rad) == pytest.approx(79.761, abs=1e-3)
     assert MECH.x_p4_min_m == pytest.approx(0.19192, abs=1e-5)
     assert float(MECH.x_p4(0.0)) == pytest.approx(0.69192, abs=1e-5)
-    assert MECH._arg2(MECH.theta1_contracted_rad) < 0.95
+    # Eq. (3)'s arcsine argument keeps a margin from 1: theta2 = -arcsin(arg) with arg < 0.95
+    assert -float(MECH.theta2(MECH.theta1_contracted_rad)) < math.asin(0.95)
 
 
 @pytest.mark.parametrize("mech", [MECH, ASYM], ids=["default", "asymmetric"])

@@ -8,6 +8,8 @@ expansion, ``tau_ext``, one boat, 37 boats and more than one block of them. The 
 made to raise during the compiled runs, so those runs cannot pass by falling back. Then: the
 layouts the kernel does not take fall back and give the numpy loop's result, the errors are the
 numpy loop's own, and the envs on the compiled path equal the envs on the numpy loop.
+The kernel's own tests: one round-trips the plant constants through the private
+``kernels._constants`` (``_replace`` is the ``NamedTuple``'s public copy method).
 """
 
 from __future__ import annotations

@@ -1,4 +1,6 @@
-"""The wire protocol: CRC vectors, COBS, round trips (also over loop://), fuzzing the decoder."""
+"""The wire protocol: CRC vectors, COBS, round trips (also over loop://), fuzzing the decoder.
+
+The protocol's own tests: the fuzzing reads the decoder's private buffer (it stays bounded)."""
 
 from __future__ import annotations
 

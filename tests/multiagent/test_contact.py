@@ -1,4 +1,7 @@
-"""Contact physics of the construction core: bounded interpenetration, conserved momentum."""
+"""Contact physics of the construction core: bounded interpenetration, conserved momentum.
+
+The core's own tests: they build a ``ConstructionCore`` and call its contact solver's private
+kernels and state (``contact._collect``, ``core._base``) directly."""
 
 from __future__ import annotations
 

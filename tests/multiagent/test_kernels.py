@@ -1,4 +1,6 @@
-"""The fleet kernels' shortcuts agree with the single-boat task's functions they stand for."""
+"""The fleet kernels' shortcuts agree with the single-boat task's functions they stand for.
+The kernels' own tests: they call them on a ``ConstructionCore``'s packed arrays (``core._P``,
+``core._D``) and private kernels (``_free_faces``, ``_nearest_free``)."""
 
 from __future__ import annotations
 

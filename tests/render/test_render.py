@@ -1,4 +1,6 @@
-"""The renderer: frame format, the screen convention, what each scene part changes, headless use."""
+"""The renderer: frame format, the screen convention, what each scene part changes, headless use.
+
+The renderer's own tests: the headless cases set its private ``_dummy_set_here`` flag."""
 
 from __future__ import annotations
 
