@@ -23,9 +23,6 @@ CORE_TESTS = {
     # the core's own tests: BoatBatch (envs/boats.py), its parameter draws, its one backend and
     # the state a rejected action must leave untouched, which only the batch holds
     "envs/test_boat_batch.py",
-    # issue 14: being rewritten on the fleet branch (the construction env and its planner)
-    "multiagent/test_construction_api.py",
-    "multiagent/test_fleet_planner.py",
 }
 
 
