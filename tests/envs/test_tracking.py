@@ -11,7 +11,7 @@ from gymnasium.utils.env_checker import check_env
 
 import transboat_gym
 from transboat_gym.envs.tracking import TrackingEnv, TrackingVectorEnv
-from transboat_gym.tasks.tracking import TRACKING_TERMS
+from transboat_gym.tasks.tracking import TRACKING_TERMS, terms_by_name
 
 from .parity import assert_vector_equals_singles
 
@@ -70,6 +70,44 @@ def test_reward_terms_sum_to_reward():
         assert sum(info["reward_terms"].values()) == pytest.approx(reward, abs=1e-12)
         if term:
             break
+
+
+def test_terms_by_name_follows_tracking_terms():
+    row = [float(k) for k in range(len(TRACKING_TERMS))]
+    terms = terms_by_name(row)
+    assert tuple(terms) == TRACKING_TERMS
+    assert list(terms.values()) == row
+
+
+def test_info_holds_python_numbers_and_fresh_copies():
+    env = gym.make(ID)
+    env.reset(seed=0)
+    _, reward, term, _, info = env.step(np.array([0.3, 1.0, 0.0, -1.0], np.float32))
+    assert type(reward) is float and type(term) is bool
+    for key in ("expansion_m", "time_s", "roll_rad", "pitch_rad", "position_error_m"):
+        assert type(info[key]) is float, key
+    assert all(type(v) is float for v in info["reward_terms"].values())
+    core = env.unwrapped.core
+    q, thrust = info["q"].copy(), info["thrust_n"].copy()
+    env.step(np.ones(4))
+    np.testing.assert_array_equal(info["q"], q)  # the caller's to keep: not the core's arrays
+    np.testing.assert_array_equal(info["thrust_n"], thrust)
+    assert not np.shares_memory(info["q"], core.q)
+
+
+@pytest.mark.parametrize("form", ["contracted", "free"])
+def test_float32_and_float64_actions_step_alike(form):
+    n_act = 5 if form == "free" else 4
+    acts = np.random.default_rng(2).uniform(-1.3, 1.3, (30, n_act))
+    out = []
+    for dtype in (np.float32, np.float64):
+        env = gym.make(ID, form=form)
+        env.reset(seed=4)
+        steps = [env.step(a.astype(np.float32).astype(dtype)) for a in acts]
+        out.append([(o, r, info["q"], info["thrust_n"]) for o, r, _, _, info in steps])
+    for x, y in zip(*out, strict=True):
+        for u, v in zip(x, y, strict=True):
+            np.testing.assert_array_equal(u, v)
 
 
 def test_info_keys_and_units():

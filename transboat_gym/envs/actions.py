@@ -26,7 +26,8 @@ __all__ = ["check_action_batch", "decode_actions", "non_finite_error", "servo_ex
 
 @njit(cache=True, error_model="numpy")
 def decode_actions(action, f_pos, f_neg, exp_col, mag_col, out_clipped, out_f, out_l, out_mag):
-    """Clip ``action (N, A)`` into ``out_clipped`` and write the command: forces ``out_f (4, N)``
+    """Clip ``action (N, A)`` (float64, or float32: each entry widens exactly) into
+    ``out_clipped`` and write the command: forces ``out_f (4, N)``
     [N], the expansion set-point ``out_l (N,)`` [m] from column ``exp_col`` and the magnet
     ``out_mag (N,)`` (bool) from column ``mag_col`` (a column of ``-1``: none, its output is left
     as it is).
@@ -63,8 +64,28 @@ def tick(t, steps, dt):
         steps[i] += 1
 
 
-def check_action_batch(action: Any, n_env: int, n_act: int) -> np.ndarray:
-    """``action`` as float64 ``(n_env, n_act)``, or a ``ValueError`` saying what is wrong."""
+_F64 = np.dtype(np.float64)
+_F32 = np.dtype(np.float32)
+
+
+def check_action_batch(
+    action: Any, n_env: int, n_act: int, *, keep_float32: bool = False
+) -> np.ndarray:
+    """``action`` as float64 ``(n_env, n_act)``, or a ``ValueError`` saying what is wrong.
+
+    ``keep_float32``: a float32 array (what SB3's policies give) is returned as float32, not
+    widened; :func:`decode_actions` reads either, widening each entry exactly, so the command
+    is the same. A C-contiguous array of the right shape and dtype is returned as it is (viewed
+    as ``(1, n_act)`` for a single env): this runs on every step.
+    """
+    if type(action) is np.ndarray and action.flags.c_contiguous:
+        dtype = action.dtype
+        if dtype is _F64 or (keep_float32 and dtype is _F32):
+            shape = action.shape
+            if shape == (n_env, n_act):
+                return action
+            if n_env == 1 and shape == (n_act,):
+                return action[None]
     try:
         arr = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError):

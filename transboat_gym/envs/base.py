@@ -235,8 +235,8 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
         core.step(action, self._rngs, None)
         return (
             self._observer.one(0),
-            float(core.reward[0]),
-            bool(core.terminated[0]),
+            core.reward.item(0),  # a Python float / bool, as float() / bool() give
+            core.terminated.item(0),
             False,
             core.info(0),
         )

@@ -240,7 +240,7 @@ class BoatBatch:
         magnet, a contact, a towed block), held constant over it. A non-finite action raises
         ``ValueError`` before anything changes.
         """
-        a = check_action_batch(action, self.n, self.n_act)
+        a = check_action_batch(action, self.n, self.n_act, keep_float32=True)
         if decode_actions(
             a, self.f_pos, self.f_neg, self._exp_col, self._mag_col, self.prev_action, self.f,
             self.l_cmd, self.magnet,
@@ -285,13 +285,17 @@ class BoatBatch:
         return lambda x, y: waves_mod.wave_elevation(field, t, x, y)
 
     def boat_info(self, i: int) -> dict[str, Any]:
+        """Boat ``i``'s entries of ``info``: fresh copies of its arrays and Python floats
+        (``ndarray.item``, the value ``float()`` gives, without a NumPy scalar in between: this
+        runs on every single-env step)."""
+        att = self.attitude
         return {
             "q": self.q[:, i].copy(),
             "thrust_n": self.f[:, i].copy(),
-            "expansion_m": float(self.l[i]),
-            "time_s": float(self.t[i]),
-            "roll_rad": float(self.attitude[i, 0]),
-            "pitch_rad": float(self.attitude[i, 1]),
+            "expansion_m": self.l.item(i),
+            "time_s": self.t.item(i),
+            "roll_rad": att.item(i, 0),
+            "pitch_rad": att.item(i, 1),
         }
 
     def boat_infos(self) -> dict[str, Any]:

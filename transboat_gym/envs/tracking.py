@@ -171,8 +171,8 @@ class TrackingCore(BoatBatch):
 
     def info(self, i: int) -> dict[str, Any]:
         out = self.boat_info(i)
-        out["position_error_m"] = float(self.err[i])
-        out["reward_terms"] = dict(zip(task.TRACKING_TERMS, self.terms[i].tolist(), strict=True))
+        out["position_error_m"] = self.err.item(i)
+        out["reward_terms"] = task.terms_by_name(self.terms[i].tolist())
         return out
 
     def infos(self) -> dict[str, Any]:

@@ -43,6 +43,7 @@ __all__ = [
     "WALL",
     "ReferenceBank",
     "TrackingWeights",
+    "terms_by_name",
     "tracking_outputs",
 ]
 
@@ -54,6 +55,20 @@ TRACKING_TERMS: tuple[str, ...] = ("position", "heading", "effort", "smoothness"
 #: Indices of the reward terms in ``terms (N, 5)`` and of their weights in
 #: ``TrackingWeights.as_array()``, in ``TRACKING_TERMS``' order.
 POSITION, HEADING, EFFORT, SMOOTHNESS, WALL = range(len(TRACKING_TERMS))
+
+
+def terms_by_name(row: list[float]) -> dict[str, float]:
+    """One env's reward terms (a row of ``terms (N, 5)``, as a list) by name, in
+    ``TRACKING_TERMS``' order: ``info["reward_terms"]``. A dict display, not ``dict(zip(...))``
+    (half the time, on every single-env step); a test holds its keys to ``TRACKING_TERMS``."""
+    return {
+        "position": row[POSITION],
+        "heading": row[HEADING],
+        "effort": row[EFFORT],
+        "smoothness": row[SMOOTHNESS],
+        "wall": row[WALL],
+    }
+
 
 #: Bounds of the observation entries (the observation is clipped to them; the pool's diagonal
 #: is 8.5 m, the paper model's fastest steady speeds are ~1.8 m/s and ~29 rad/s).
