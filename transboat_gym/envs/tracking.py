@@ -68,7 +68,9 @@ class TrackingCore(BoatBatch):
         if not (np.isfinite(self.reset_noise) and self.reset_noise >= 0):
             raise ValueError(f"reset_noise_m must be >= 0 m, got {reset_noise_m!r}")
         self.weights = _weights(reward_weights)
-        self._w = self.weights.as_array()
+        self._consts = task.pack_constants(
+            self.weights, refs.POOL_HALF_SIZE_M, mechanism.CONTRACTED_HALF_LENGTH_M
+        )
         self.n_obs = len(task.TRACKING_OBS) + self.n_act
 
         self.random_paths = isinstance(trajectory, str) and trajectory == "random"
@@ -91,8 +93,8 @@ class TrackingCore(BoatBatch):
         self.reward = np.zeros(n)
         self.terminated = np.zeros(n, dtype=np.bool_)
         self.err = np.zeros(n)
-        self.obs_low = task.OBS_LOW.astype(np.float64)
-        self.obs_high = task.OBS_HIGH.astype(np.float64)
+        self._obs_bounds = task.pack_bounds(task.OBS_LOW, task.OBS_HIGH)
+        self.obs_low, self.obs_high = self._obs_bounds
 
     #: the controller observation carries a reference window (``envs.spec``)
     has_reference = True
@@ -141,9 +143,8 @@ class TrackingCore(BoatBatch):
         b = self.bank
         task.tracking_outputs(
             self.meas, self.q, self.l, self.t, b.points, b.cum, b.nseg, b.closed, b.speed,
-            b.heading, self.slot, self.action, self.prev_action, 4, self._w,
-            refs.POOL_HALF_SIZE_M, mechanism.CONTRACTED_HALF_LENGTH_M, self.obs_low,
-            self.obs_high, self.obs, self.terms, self.reward, self.terminated, self.err,
+            b.heading, self.slot, self.action, self.prev_action, 4, self._consts,
+            self._obs_bounds, self.obs, self.terms, self.reward, self.terminated, self.err,
         )  # fmt: skip
 
     def step(

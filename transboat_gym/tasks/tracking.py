@@ -36,6 +36,8 @@ from .references import Reference
 __all__ = [
     "EFFORT",
     "HEADING",
+    "HULL_HALF0",
+    "POOL_HALF",
     "POSITION",
     "SMOOTHNESS",
     "TRACKING_OBS",
@@ -43,6 +45,8 @@ __all__ = [
     "WALL",
     "ReferenceBank",
     "TrackingWeights",
+    "pack_bounds",
+    "pack_constants",
     "terms_by_name",
     "tracking_outputs",
 ]
@@ -55,6 +59,9 @@ TRACKING_TERMS: tuple[str, ...] = ("position", "heading", "effort", "smoothness"
 #: Indices of the reward terms in ``terms (N, 5)`` and of their weights in
 #: ``TrackingWeights.as_array()``, in ``TRACKING_TERMS``' order.
 POSITION, HEADING, EFFORT, SMOOTHNESS, WALL = range(len(TRACKING_TERMS))
+#: Indices of :func:`pack_constants`' entries after the weights (which sit at ``POSITION`` ..
+#: ``WALL``): the pool's half size and the contracted hull's half length [m].
+POOL_HALF, HULL_HALF0 = len(TRACKING_TERMS), len(TRACKING_TERMS) + 1
 
 
 def terms_by_name(row: list[float]) -> dict[str, float]:
@@ -91,6 +98,20 @@ class TrackingWeights:
 
     def as_array(self) -> np.ndarray:
         return np.array([self.position, self.heading, self.effort, self.smoothness, self.wall])
+
+
+def pack_constants(weights: TrackingWeights, pool_half_m: float, hull_half0_m: float) -> np.ndarray:
+    """The constants of :func:`tracking_outputs` as one float array ``(7,)``: the weights at
+    ``POSITION`` .. ``WALL``, the pool's half size [m] at ``POOL_HALF`` and the contracted hull's
+    half length [m] at ``HULL_HALF0``. Packed, because a numba kernel pays ~50 ns per argument
+    on every call (``benchmarks/bench_kernel_args.py``)."""
+    return np.concatenate([weights.as_array(), [pool_half_m, hull_half0_m]])
+
+
+def pack_bounds(obs_low: np.ndarray, obs_high: np.ndarray) -> np.ndarray:
+    """The observation's bounds as ``(2, 14)`` float64 rows (low, high), as
+    :func:`tracking_outputs` takes them."""
+    return np.ascontiguousarray(np.stack([obs_low, obs_high]), dtype=np.float64)
 
 
 class ReferenceBank:
@@ -169,16 +190,17 @@ def reference_states(points, cum, nseg, closed, speed, heading, slot, t, out):
 @njit(cache=True, error_model="numpy")
 def tracking_outputs(
     meas, q, l, t, points, cum, nseg, closed, speed, heading, slot,
-    action, prev_action, n_thrust, weights, pool_half, hull_half0, obs_low, obs_high,
-    obs, terms, reward, terminated, err,
+    action, prev_action, n_thrust, consts, obs_bounds, obs, terms, reward, terminated, err,
 ):  # fmt: skip
     """Observation, reward terms, reward and termination of ``N`` envs after a step.
 
     ``meas (6, N)`` is the state the agent sees (the true one, or the sensor's); ``q (6, N)`` the
     true state (errors and termination use it); ``l (N,)``; ``t (N,)`` the time the step ended at;
     ``action``/``prev_action (N, A)`` clipped, normalised; the first ``n_thrust`` of them are
-    thrusters. Writes ``obs (N, O)``, ``terms (N, 5)``, ``reward (N,)``, ``terminated (N,)`` and
-    the position error ``err (N,)`` [m].
+    thrusters. ``consts`` are the weights and lengths of :func:`pack_constants`,
+    ``obs_bounds (2, 14)`` the observation's bounds (:func:`pack_bounds`). Writes
+    ``obs (N, O)``, ``terms (N, 5)``, ``reward (N,)``, ``terminated (N,)`` and the position
+    error ``err (N,)`` [m].
     """
     n_env = q.shape[1]
     n_act = action.shape[1]
@@ -202,7 +224,7 @@ def tracking_outputs(
             obs[i, 10 + 2 * j] = -s * (ax - x) + c * (ay - y)
         obs[i, 13] = l[i]
         for j in range(13):  # documented: the observation is clipped to its bounds
-            obs[i, j] = min(max(obs[i, j], obs_low[j]), obs_high[j])
+            obs[i, j] = min(max(obs[i, j], obs_bounds[0, j]), obs_bounds[1, j])
         for a in range(n_act):
             obs[i, 14 + a] = action[i, a]
         # errors and termination from the true state (the same as meas without sensor models)
@@ -221,14 +243,14 @@ def tracking_outputs(
         for a in range(n_thrust, n_act):
             d = action[i, a] - prev_action[i, a]
             change += d * d
-        reach = pool_half - (hull_half0 + l[i])
+        reach = consts[POOL_HALF] - (consts[HULL_HALF0] + l[i])
         hit = abs(q[0, i]) > reach or abs(q[1, i]) > reach
         terminated[i] = hit
-        terms[i, POSITION] = -weights[POSITION] * e
-        terms[i, HEADING] = -weights[HEADING] * (1.0 - cos_epsi)
-        terms[i, EFFORT] = -weights[EFFORT] * effort / n_thrust
-        terms[i, SMOOTHNESS] = -weights[SMOOTHNESS] * change / n_act
-        terms[i, WALL] = -weights[WALL] if hit else 0.0
+        terms[i, POSITION] = -consts[POSITION] * e
+        terms[i, HEADING] = -consts[HEADING] * (1.0 - cos_epsi)
+        terms[i, EFFORT] = -consts[EFFORT] * effort / n_thrust
+        terms[i, SMOOTHNESS] = -consts[SMOOTHNESS] * change / n_act
+        terms[i, WALL] = -consts[WALL] if hit else 0.0
         reward[i] = (
             terms[i, POSITION] + terms[i, HEADING] + terms[i, EFFORT] + terms[i, SMOOTHNESS]
             + terms[i, WALL]
