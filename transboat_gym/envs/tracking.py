@@ -142,9 +142,9 @@ class TrackingCore(BoatBatch):
     def _outputs(self) -> None:
         b = self.bank
         task.tracking_outputs(
-            self.meas, self.q, self.l, self.t, b.points, b.cum, b.nseg, b.closed, b.speed,
-            b.heading, self.slot, self.action, self.prev_action, 4, self._consts,
-            self._obs_bounds, self.obs, self.terms, self.reward, self.terminated, self.err,
+            self.meas, self.q, self.l, self.t, b.path, b.meta, self.slot, self.action,
+            self.prev_action, 4, self._consts, self._obs_bounds, self.obs, self.terms,
+            self.reward, self.terminated, self.err,
         )  # fmt: skip
 
     def step(

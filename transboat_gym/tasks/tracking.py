@@ -34,12 +34,19 @@ from numba import njit
 from .references import Reference
 
 __all__ = [
+    "CLOSED",
     "EFFORT",
     "HEADING",
+    "HEADING_RAD",
     "HULL_HALF0",
+    "NSEG",
+    "PATH_S",
+    "PATH_X",
+    "PATH_Y",
     "POOL_HALF",
     "POSITION",
     "SMOOTHNESS",
+    "SPEED",
     "TRACKING_OBS",
     "TRACKING_TERMS",
     "WALL",
@@ -114,88 +121,96 @@ def pack_bounds(obs_low: np.ndarray, obs_high: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.stack([obs_low, obs_high]), dtype=np.float64)
 
 
+#: Columns of ``ReferenceBank.path (B, K+1, 3)``: a vertex's position [m] and the arc length to
+#: it [m].
+PATH_X, PATH_Y, PATH_S = range(3)
+#: Columns of ``ReferenceBank.meta (B, 4)``: the number of segments, closed (1.0) or open (0.0),
+#: the speed along the path [m/s] and the reference heading [rad].
+NSEG, CLOSED, SPEED, HEADING_RAD = range(4)
+
+
 class ReferenceBank:
     """References packed as arrays for the kernels: ``B`` polylines of up to ``K`` segments.
 
-    Row ``b`` holds ``points[b, :nseg+1]`` (the closing point repeated for a closed path) and the
-    cumulative arc length ``cum[b, :nseg+1]``.
+    Row ``b`` of ``path (B, K+1, 3)`` holds the vertices ``x, y`` [m] (the closing point
+    repeated for a closed path) and the cumulative arc length ``s`` [m] of its ``nseg + 1``
+    points; ``meta (B, 4)`` holds ``nseg``, closed, the speed [m/s] and the heading [rad]
+    (columns ``NSEG, CLOSED, SPEED, HEADING_RAD``). Two float arrays, not six, because a numba
+    kernel pays ~50 ns per argument on every call.
     """
 
     def __init__(self, n_slots: int, max_segments: int) -> None:
-        self.points = np.zeros((n_slots, max_segments + 1, 2))
-        self.cum = np.zeros((n_slots, max_segments + 1))
-        self.nseg = np.zeros(n_slots, dtype=np.int64)
-        self.closed = np.zeros(n_slots, dtype=np.bool_)
-        self.speed = np.zeros(n_slots)
-        self.heading = np.zeros(n_slots)
+        self.path = np.zeros((n_slots, max_segments + 1, 3))
+        self.meta = np.zeros((n_slots, 4))
         self.refs: list[Reference | None] = [None] * n_slots
 
     def set(self, b: int, ref: Reference) -> None:
         pts = np.vstack([ref.points, ref.points[:1]]) if ref.closed else ref.points
         n = len(pts) - 1
-        if n > self.points.shape[1] - 1:
+        if n > self.path.shape[1] - 1:
             raise ValueError(
-                f"reference has {n} segments, more than this bank holds "
-                f"({self.points.shape[1] - 1})"
+                f"reference has {n} segments, more than this bank holds ({self.path.shape[1] - 1})"
             )
-        self.points[b, : n + 1] = pts
-        self.cum[b, : n + 1] = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
-        self.nseg[b] = n
-        self.closed[b] = ref.closed
-        self.speed[b] = ref.speed_mps
-        self.heading[b] = ref.heading_rad
+        self.path[b, : n + 1, :2] = pts
+        self.path[b, : n + 1, PATH_S] = np.concatenate(
+            [[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]
+        )
+        self.meta[b] = n, float(ref.closed), ref.speed_mps, ref.heading_rad
         self.refs[b] = ref
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _ref_at(points, cum, nseg, closed, speed, b, t):
+def _ref_at(path, meta, b, t):
     """Position and velocity of reference ``b`` at time ``t`` (as ``Reference.position``)."""
-    n = nseg[b]
-    total = cum[b, n]
-    s = t * speed[b]
+    n = int(meta[b, NSEG])
+    speed = meta[b, SPEED]
+    total = path[b, n, PATH_S]
+    s = t * speed
     moving = 1.0
-    if closed[b]:
+    if meta[b, CLOSED] != 0.0:
         s = s - total * math.floor(s / total)
     elif s >= total:
         s = total
         moving = 0.0
-    lo, hi = 0, n  # binary search: cum[lo] <= s < cum[hi]
+    lo, hi = 0, n  # binary search: s[lo] <= s < s[hi]
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if cum[b, mid] <= s:
+        if path[b, mid, PATH_S] <= s:
             lo = mid
         else:
             hi = mid
-    seg_len = cum[b, lo + 1] - cum[b, lo]
-    frac = (s - cum[b, lo]) / seg_len
-    dx = points[b, lo + 1, 0] - points[b, lo, 0]
-    dy = points[b, lo + 1, 1] - points[b, lo, 1]
-    px = points[b, lo, 0] + frac * dx
-    py = points[b, lo, 1] + frac * dy
-    k = moving * speed[b] / seg_len
+    seg_len = path[b, lo + 1, PATH_S] - path[b, lo, PATH_S]
+    frac = (s - path[b, lo, PATH_S]) / seg_len
+    dx = path[b, lo + 1, PATH_X] - path[b, lo, PATH_X]
+    dy = path[b, lo + 1, PATH_Y] - path[b, lo, PATH_Y]
+    px = path[b, lo, PATH_X] + frac * dx
+    py = path[b, lo, PATH_Y] + frac * dy
+    k = moving * speed / seg_len
     return px, py, k * dx, k * dy
 
 
 @njit(cache=True, error_model="numpy")
-def reference_states(points, cum, nseg, closed, speed, heading, slot, t, out):
+def reference_states(path, meta, slot, t, out):
     """Reference states ``out (N, 6)`` of env ``i``'s reference ``slot[i]`` at times ``t (N,)``."""
     for i in range(t.shape[0]):
         b = slot[i]
-        px, py, vx, vy = _ref_at(points, cum, nseg, closed, speed, b, t[i])
-        c, s = math.cos(heading[b]), math.sin(heading[b])
-        out[i, 0], out[i, 1], out[i, 2] = px, py, heading[b]
+        px, py, vx, vy = _ref_at(path, meta, b, t[i])
+        heading = meta[b, HEADING_RAD]
+        c, s = math.cos(heading), math.sin(heading)
+        out[i, 0], out[i, 1], out[i, 2] = px, py, heading
         out[i, 3], out[i, 4], out[i, 5] = c * vx + s * vy, -s * vx + c * vy, 0.0
 
 
 @njit(cache=True, error_model="numpy")
 def tracking_outputs(
-    meas, q, l, t, points, cum, nseg, closed, speed, heading, slot,
-    action, prev_action, n_thrust, consts, obs_bounds, obs, terms, reward, terminated, err,
+    meas, q, l, t, path, meta, slot, action, prev_action, n_thrust, consts, obs_bounds,
+    obs, terms, reward, terminated, err,
 ):  # fmt: skip
     """Observation, reward terms, reward and termination of ``N`` envs after a step.
 
     ``meas (6, N)`` is the state the agent sees (the true one, or the sensor's); ``q (6, N)`` the
     true state (errors and termination use it); ``l (N,)``; ``t (N,)`` the time the step ended at;
+    ``path``, ``meta`` a :class:`ReferenceBank`'s, ``slot (N,)`` each env's row of it;
     ``action``/``prev_action (N, A)`` clipped, normalised; the first ``n_thrust`` of them are
     thrusters. ``consts`` are the weights and lengths of :func:`pack_constants`,
     ``obs_bounds (2, 14)`` the observation's bounds (:func:`pack_bounds`). Writes
@@ -208,8 +223,8 @@ def tracking_outputs(
         b = slot[i]
         x, y, psi = meas[0, i], meas[1, i], meas[2, i]
         c, s = math.cos(psi), math.sin(psi)
-        hc, hs = math.cos(heading[b]), math.sin(heading[b])
-        px, py, vx, vy = _ref_at(points, cum, nseg, closed, speed, b, t[i])
+        hc, hs = math.cos(meta[b, HEADING_RAD]), math.sin(meta[b, HEADING_RAD])
+        px, py, vx, vy = _ref_at(path, meta, b, t[i])
         dx, dy = px - x, py - y
         obs[i, 0] = c * dx + s * dy
         obs[i, 1] = -s * dx + c * dy
@@ -219,7 +234,7 @@ def tracking_outputs(
         obs[i, 7] = c * vx + s * vy
         obs[i, 8] = -s * vx + c * vy
         for j in range(2):
-            ax, ay, _, _ = _ref_at(points, cum, nseg, closed, speed, b, t[i] + (j + 1.0))
+            ax, ay, _, _ = _ref_at(path, meta, b, t[i] + (j + 1.0))
             obs[i, 9 + 2 * j] = c * (ax - x) + s * (ay - y)
             obs[i, 10 + 2 * j] = -s * (ax - x) + c * (ay - y)
         obs[i, 13] = l[i]
@@ -230,7 +245,7 @@ def tracking_outputs(
         # errors and termination from the true state (the same as meas without sensor models)
         cos_epsi = obs[i, 3]
         if meas[2, i] != q[2, i]:
-            cos_epsi = math.cos(heading[b] - q[2, i])
+            cos_epsi = math.cos(meta[b, HEADING_RAD] - q[2, i])
         tx, ty = px - q[0, i], py - q[1, i]
         e = math.sqrt(tx * tx + ty * ty)
         err[i] = e
