@@ -1,8 +1,8 @@
 """Env throughput against Gymnasium's CartPole, measured side by side in one run.
 
 Targets (issue "Gymnasium environments"):
-* single-env ``step()`` through ``gymnasium.make`` (all wrappers on) no slower than 2x
-  CartPole-v1's ``step()``;
+* single-env ``step()`` through ``gymnasium.make`` (all wrappers on) no slower than 1.3x
+  CartPole-v1's ``step()`` (issue 14; it was 2x);
 * native vector Tracking at N = 1024 at least half of CartPole's native vector env at N = 1024,
   and at least 5 million env-steps/s at N = 4096.
 
@@ -75,7 +75,7 @@ def main() -> None:
         rows.append((label, t))
         print(
             f"  {label:32s} {t * 1e6:8.2f} us/step   "
-            f"ratio to CartPole {t / t_cp:5.2f}  (target <= 2)"
+            f"ratio to CartPole {t / t_cp:5.2f}  (target <= 1.3)"
         )
 
     print("\nnative vector env, env-steps/s")

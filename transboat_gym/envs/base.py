@@ -34,6 +34,9 @@ RESET_OPTIONS = ("q0", "expansion_m")
 
 __all__ = ["CoreEnv", "CoreVectorEnv"]
 
+#: The observation's dtype, as an object: ``astype`` takes it faster than the ``np.float32`` type.
+_F32 = np.dtype(np.float32)
+
 _AUTORESET = {
     "next_step": gym.vector.AutoresetMode.NEXT_STEP,
     "same_step": gym.vector.AutoresetMode.SAME_STEP,
@@ -74,7 +77,7 @@ class _Observer:
         """Envs ``idx`` (``None``: all) as a batch."""
         core = self.core
         sel = slice(None) if idx is None else idx
-        task = core.obs[sel].astype(np.float32)
+        task = core.obs[sel].astype(_F32)
         if not self.controller:
             return task
         out = {
@@ -92,7 +95,7 @@ class _Observer:
 
     def one(self, i: int) -> Any:
         if not self.controller:
-            return self.core.obs[i].astype(np.float32)
+            return self.core.obs[i].astype(_F32)  # a fresh array, the caller's
         return {key: value[0] for key, value in self.rows(np.array([i])).items()}
 
 
