@@ -37,6 +37,9 @@ RESET_OPTIONS = ("q0", "expansion_m")
 
 __all__ = ["CoreEnv", "CoreVectorEnv"]
 
+#: The observation's dtype, as an object: ``astype`` takes it faster than the ``np.float32`` type.
+_F32 = np.dtype(np.float32)
+
 _AUTORESET = {
     "next_step": gym.vector.AutoresetMode.NEXT_STEP,
     "same_step": gym.vector.AutoresetMode.SAME_STEP,
@@ -77,7 +80,7 @@ class _Observer:
         """Envs ``idx`` (``None``: all) as a batch."""
         core = self.core
         sel = slice(None) if idx is None else idx
-        task = core.obs[sel].astype(np.float32)
+        task = core.obs[sel].astype(_F32)
         if not self.controller:
             return task
         out = {
@@ -95,7 +98,7 @@ class _Observer:
 
     def one(self, i: int) -> Any:
         if not self.controller:
-            return self.core.obs[i].astype(np.float32)
+            return self.core.obs[i].astype(_F32)  # a fresh array, the caller's
         return {key: value[0] for key, value in self.rows(np.array([i])).items()}
 
 
@@ -238,8 +241,8 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
         core.step(action, self._rngs, None)
         return (
             self._observer.one(0),
-            float(core.reward[0]),
-            bool(core.terminated[0]),
+            core.reward.item(0),  # a Python float / bool, as float() / bool() give
+            core.terminated.item(0),
             False,
             core.info(0),
         )
