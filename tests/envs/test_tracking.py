@@ -87,12 +87,12 @@ def test_info_holds_python_numbers_and_fresh_copies():
     for key in ("expansion_m", "time_s", "roll_rad", "pitch_rad", "position_error_m"):
         assert type(info[key]) is float, key
     assert all(type(v) is float for v in info["reward_terms"].values())
-    core = env.unwrapped.core
     q, thrust = info["q"].copy(), info["thrust_n"].copy()
-    env.step(np.ones(4))
+    _, _, _, _, later = env.step(np.ones(4))
     np.testing.assert_array_equal(info["q"], q)  # the caller's to keep: not the core's arrays
     np.testing.assert_array_equal(info["thrust_n"], thrust)
-    assert not np.shares_memory(info["q"], core.q)
+    assert not np.shares_memory(info["q"], later["q"])
+    assert not np.array_equal(later["q"], q)
 
 
 @pytest.mark.parametrize("form", ["contracted", "free"])
