@@ -30,12 +30,10 @@ C-contiguous and writeable (numba compiles a new version for each other layout o
 array). Each batched kernel returns the number of boats whose new state is not finite (0
 normally), which costs ~2% to count.
 
-Everything jitted lives in this one file on purpose, although it holds four concepts (sin and
-cos; the paper and plant RK4 over blocks; the parameter cache; the composed plant): numba compiles
-a jitted callee into its caller's disk-cache entry, and keys that entry on the modification time
-and size of the caller's file alone, so a kernel split into another module could change without
-the cached callers being rebuilt (checked with numba 0.68.1: a caller kept returning its callee's
-old result from the cache after the callee's file was edited; ``docs/design/kernels.md``).
+numba compiles a jitted callee into its caller's disk-cache entry but keys that entry on the
+caller's file alone; :mod:`transboat_gym.kernel_cache` (run at ``import transboat_gym``) keys
+it on every package file this module imports as well, and removes entries whose sources changed
+(``docs/design/kernels.md``, "Caching and compile time").
 """
 
 from __future__ import annotations

@@ -9,9 +9,8 @@ those of ``Bridge-v0``. What is new: any boat may take any free block (one boat 
 are filled in row order (``pred``), the placement terms are the team's, and the observation
 lists the nearest boats and blocks.
 
-After editing ``tasks/pickup.py``, ``tasks/bridge_design.py``, ``tasks/bridge.py`` or
-``tasks/docking.py``, touch this file (numba caches a kernel keyed on its own file only; their
-functions are inlined here).
+Their functions are inlined here, which numba's cache key (this file alone) does not see:
+:mod:`transboat_gym.kernel_cache` keys the cache on every file this one imports.
 """
 
 from __future__ import annotations
