@@ -4,7 +4,7 @@ Prints, measured side by side in one run,
 
     (a) ``plant_step(..., fast=False)``: the numpy reference loop (sub-steps of thrust lag,
         wave loads, current, ``step_plant``, roll and pitch, each function checking its inputs);
-    (b) ``plant_step(...)``: the compiled path (``kernels.composed_step``), checked once;
+    (b) ``plant_step(...)``: the compiled path (``composed.composed_step``), checked once;
 
 as boat-steps per second and microseconds per call for N = 1, 64, 1024 boats, in the paper's
 pool waves (``PlantConfig.realistic()``: 40 JONSWAP components, 5 sub-steps) and in calm water

@@ -53,7 +53,9 @@ def test_the_kernel_modules_are_every_module_that_defines_or_caches_kernels():
         f"kernels: missing {sorted(jitted - set(kc.KERNEL_MODULES))}, "
         f"not kernels {sorted(set(kc.KERNEL_MODULES) - jitted)}"
     )
-    assert caching <= jitted and "dynamics/kernels.py" in caching
+    # a file that only holds the options (dynamics/jit.py) counts through the modules it serves
+    covered = jitted | {_rel(p) for m in kc.KERNEL_MODULES for p in kc.kernel_sources(m)}
+    assert caching <= covered and "dynamics/jit.py" in caching
 
 
 def _ast_imports(path: Path) -> set[Path]:
@@ -107,8 +109,9 @@ def test_the_bridge_kernels_depend_on_what_they_inline_and_read():
     assert {"tasks/blocks.py", "dynamics/params.py", "dynamics/data/realistic_drag.json"} <= bridge
     assert "envs/base.py" not in bridge and "tasks/tracking.py" not in bridge
     assert [_rel(p) for p in kc.kernel_sources("envs/actions.py")] == ["envs/actions.py"]
-    # kernels.py imports water only inside a function
-    assert "dynamics/water.py" in {_rel(p) for p in kc.kernel_sources("dynamics/kernels.py")}
+    # composed.py imports water only inside a function; it inlines kernels.py's and trig.py's
+    composed = {_rel(p) for p in kc.kernel_sources("dynamics/composed.py")}
+    assert {"dynamics/water.py", "dynamics/kernels.py", "dynamics/trig.py"} <= composed
     with pytest.raises(ValueError, match="no such file"):
         kc.kernel_sources("tasks/nope.py")
 

@@ -67,7 +67,9 @@ PACKAGE_DIR: str = os.path.dirname(os.path.abspath(__file__))
 symlinks resolved), so that the sub-folder names in numba's cache directories match."""
 
 KERNEL_MODULES: tuple[str, ...] = (
+    "dynamics/composed.py",
     "dynamics/kernels.py",
+    "dynamics/trig.py",
     "envs/actions.py",
     "multiagent/contact.py",
     "multiagent/kernels.py",

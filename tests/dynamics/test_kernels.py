@@ -27,6 +27,7 @@ from transboat_gym.dynamics import (
     kernels,
     step,
     step_plant,
+    trig,
 )
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -73,12 +74,12 @@ def _params_of_order(order: int, rng: np.random.Generator) -> TransBoatParams:
 # ---------------------------------------------------------------------------- sincos
 def test_pi_split_is_pi_over_two_and_exact_in_products() -> None:
     half_pi = Fraction(PI_110) / 2
-    residual = half_pi - Fraction(kernels._P1) - Fraction(kernels._P2)
+    residual = half_pi - Fraction(trig._P1) - Fraction(trig._P2)
     assert abs(float(residual)) < 2e-25
     # 30 significant bits: k * _P1 is exact for |k| < 2^23
-    mantissa = Fraction(kernels._P1) * 2**29
+    mantissa = Fraction(trig._P1) * 2**29
     assert mantissa.denominator == 1
-    assert kernels._TWO_OVER_PI == float(1 / half_pi)
+    assert trig._TWO_OVER_PI == float(1 / half_pi)
 
 
 def test_sincos_matches_numpy_over_a_wide_range() -> None:
@@ -94,13 +95,13 @@ def test_sincos_matches_numpy_over_a_wide_range() -> None:
             [0.0, -0.0, 1e-300, -5e-324, np.pi / 4, -np.pi / 4],
         ]
     )
-    s, c = kernels.sincos_array(x)
+    s, c = trig.sincos_array(x)
     assert np.abs(s - np.sin(x)).max() < 1e-15
     assert np.abs(c - np.cos(x)).max() < 1e-15
 
 
 def test_sincos_of_nan_and_inf_is_nan() -> None:
-    s, c = kernels.sincos_array(np.array([np.nan, np.inf, -np.inf]))
+    s, c = trig.sincos_array(np.array([np.nan, np.inf, -np.inf]))
     assert np.isnan(s).all() and np.isnan(c).all()
 
 

@@ -1,4 +1,4 @@
-"""The compiled plant step (``kernels.composed_step``) equals ``plant_step``'s numpy loop.
+"""The compiled plant step (``composed.composed_step``) equals ``plant_step``'s numpy loop.
 
 Parity: from random states (positions, headings up to 10 rad, speeds, thrust, roll and pitch,
 times up to 100 s), several control steps of the compiled path and of ``fast=False`` agree to
@@ -194,15 +194,15 @@ def test_scalar_expansion_and_a_single_tau_row(monkeypatch):
 
 def test_the_plant_constants_cross_into_the_kernel_unchanged():
     """``constants_array`` flattens the named tuple, the kernel's ``_constants`` rebuilds it."""
-    from transboat_gym.dynamics import kernels
+    from transboat_gym.dynamics import composed
 
     current = Current(velocity_mps=(0.1, -0.05), shear_per_s=[[0.01, 0.02], [0.03, 0.04]])
     for att, cur in ((None, None), (AttitudeParams(), current)):
-        hc = kernels.plant_constants(Hull(cog_height_m=0.1), att, cur)
-        flat = kernels.constants_array(hc)
+        hc = composed.plant_constants(Hull(cog_height_m=0.1), att, cur)
+        flat = composed.constants_array(hc)
         assert flat.shape == (43,) and flat.dtype == np.float64
-        back = kernels._constants(flat)
-        assert type(back) is kernels.PlantConstants and back == hc
+        back = composed._constants(flat)
+        assert type(back) is composed.PlantConstants and back == hc
 
 
 def test_the_step_leaves_its_inputs_untouched(rng):

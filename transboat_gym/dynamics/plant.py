@@ -21,7 +21,7 @@ Take ``h`` well below the wave period (the default 5 sub-steps of a 0.1 s step g
 period at 1.5 Hz). The sensor then measures the state once per control step.
 
 The loop above, in numpy, is the readable definition. :func:`plant_step` runs the same
-arithmetic compiled (``kernels.composed_step``: all sub-steps of all boats in one call, the
+arithmetic compiled (``composed.composed_step``: all sub-steps of all boats in one call, the
 inputs checked once), equal to it to ~1e-13 relative (``tests/dynamics/test_plant_fast.py``
 holds them to 1e-12), unless ``fast=False`` or the inputs are outside what the kernel takes,
 when the numpy loop runs (``docs/design/kernels.md`` lists the cases): per-boat thruster time
@@ -307,11 +307,11 @@ def plant_step(
 
 # ---------------------------------------------------------------------------- the compiled path
 class _Plan(NamedTuple):
-    """What ``kernels.composed_step`` needs from a config, formed once per (frozen) config."""
+    """What ``composed.composed_step`` needs from a config, formed once per (frozen) config."""
 
     coef: np.ndarray  # (P, 6, K)
     L0: float
-    hc: np.ndarray  # kernels.constants_array(kernels.plant_constants(...))
+    hc: np.ndarray  # composed.constants_array(composed.plant_constants(...))
     f_min: np.ndarray  # (P, 4)
     f_max: np.ndarray
     tconst: np.ndarray  # (4,)
@@ -331,6 +331,19 @@ _NO_WAVES = np.zeros((1, 1, 12, 1))  # a pack of the right rank, unread in calm 
 def _rows2(arr: np.ndarray) -> np.ndarray:
     """``(K,)`` or ``(P, K)`` as C-contiguous float64 ``(P, K)``."""
     return np.ascontiguousarray(arr.reshape(1, -1) if arr.ndim == 1 else arr, dtype=np.float64)
+
+
+_COMPOSED: list[Any] = []  # :mod:`.composed`, once imported
+
+
+def _load_composed() -> Any:
+    """The compiled composed step, :mod:`.composed`, imported on first use (it imports numba,
+    which ``import transboat_gym.dynamics`` does not); the module afterwards."""
+    if not _COMPOSED:
+        from . import composed
+
+        _COMPOSED.append(composed)
+    return _COMPOSED[0]
 
 
 def _make_plan(config: PlantConfig) -> _Plan | None:
@@ -364,7 +377,7 @@ def _make_plan(config: PlantConfig) -> _Plan | None:
         drag_x, drag_n = _rows2(d.X_uu), _rows2(d.N_rr)
         if d.l_min_m > p.l_min_m or d.l_max_m < p.l_max_m:
             drag_range = (d.l_min_m, d.l_max_m)
-    k = load_kernels()
+    k = _load_composed()
     hc = k.constants_array(k.plant_constants(config.hull, config.attitude, config.current))
     return _Plan(coef, L0, hc, f_min, f_max, tconst, drag_x, drag_n, drag_range)
 
@@ -378,7 +391,7 @@ def _plan(config: PlantConfig) -> _Plan | None:
 
 
 def _wave_pack(field: WaveField, hull: Hull) -> np.ndarray | None:
-    """``field`` as the kernel's wave pack (``kernels.pack_components``): the component terms
+    """``field`` as the kernel's wave pack (``composed.pack_components``): the component terms
     of ``wave_loads.oscillating_loads`` and ``wave_loads.mean_drift`` that depend on the field
     and the hull only, formed by the same numpy expressions, once per field."""
     hit = _PACKS.get(field)
@@ -396,12 +409,12 @@ def _wave_pack(field: WaveField, hull: Hull) -> np.ndarray | None:
         R = ursell_reflection(k * T)
     else:
         R = np.full_like(k, hull.reflection_coefficient)
-    rows = (  # in the order of kernels.WAVE_PACK_ROWS
+    rows = (  # in the order of composed.WAVE_PACK_ROWS
         a, field.omega_rad_s.reshape(-1, J), k, field.phase_rad.reshape(-1, J), beta,
         np.cos(beta), np.sin(beta), -rho_g * hull.inertia_coefficient * d0, rho_g * s_b,
         (hull.cog_height_m - T) - d1 / d0, 0.5 * hull.water_density_kg_m3 * GRAVITY * a * a, R,
     )  # fmt: skip
-    pack = load_kernels().pack_components(rows)
+    pack = _load_composed().pack_components(rows)
     _PACKS[field] = (hull, pack)
     return pack
 
@@ -409,7 +422,7 @@ def _wave_pack(field: WaveField, hull: Hull) -> np.ndarray | None:
 def _fast_substeps(
     config: PlantConfig, state: PlantState, f_cmd: np.ndarray, l: np.ndarray, h: float, tau_ext: Any
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """The sub-step loop of :func:`plant_step` in ``kernels.composed_step``: the new ``q``,
+    """The sub-step loop of :func:`plant_step` in ``composed.composed_step``: the new ``q``,
     thrust and attitude, or ``None`` where the numpy loop must run (see the module docstring)."""
     plan = _plan(config)
     if plan is None:
@@ -442,7 +455,7 @@ def _fast_substeps(
             return None
     c = np.ascontiguousarray
     q_out, thrust_out, att_out = np.empty((n, 6)), np.empty((n, 4)), np.empty((n, 4))
-    status = load_kernels().composed_step(
+    status = _load_composed().composed_step(
         c(state.q, dtype=np.float64), c(state.time, dtype=np.float64),
         c(state.thrust, dtype=np.float64), c(state.attitude, dtype=np.float64), c(f_cmd),
         c(l[:1]) if l.strides[0] == 0 else c(l), h, config.substeps, plan.coef, plan.L0,
