@@ -33,7 +33,7 @@ first entries are not removed again by the next process.
 Nothing here fails the import: a read-only install, a missing or foreign folder, a file removed
 by a second process starting at the same time are skipped (a stamp left unwritten only means the
 next process checks again); anything unexpected is a ``RuntimeWarning``. Cost: ~1 ms per import
-when nothing changed (19 files, 0.24 MB hashed; measured in ``docs/design/kernels.md``).
+when nothing changed (24 files, 0.24 MB hashed; measured in ``docs/design/kernels.md``).
 
 Limits: the digest sees only this package's files (an edit to numpy or numba is numba's own
 business: its index records its version); ``NUMBA_CACHE_DIR`` is read from the environment, not
