@@ -81,7 +81,8 @@ KERNEL_MODULES: tuple[str, ...] = (
 )
 """The package's modules that define numba kernels (relative to :data:`PACKAGE_DIR`, ``/``
 separated); ``tests/test_kernel_cache.py`` checks the list against every ``.py`` file of the
-package that mentions ``njit`` or ``cache=True``."""
+package that uses numba (a jit decorator or a numba import) and every one that says
+``cache=True``."""
 
 STAMP_SUFFIX = ".sources.sha256"
 """A module ``m.py``'s stamp is ``m.sources.sha256`` beside numba's ``m.*.nbi`` files."""
