@@ -50,11 +50,10 @@ __all__ = [
     "plant_constants",
 ]
 
-# One control step of ``plant.plant_step`` (thrust lag, waves, current, drag, roll and pitch,
-# ``substeps`` sub-steps), the numpy formulas of thrusters.py, wave_loads.py, attitude.py and
-# current.py written out per boat. Boats go through in blocks of BLOCK lanes as above; the work
-# buffer is the one of :func:`_drive` (so that :func:`_hydro` and :func:`_plant_block` run on it
-# unchanged) followed by the rows below. Lane loops (thrusters, current, RK4, roll and pitch)
+# The numpy formulas of thrusters.py, wave_loads.py, attitude.py and current.py written out per
+# boat. Boats go through in blocks of BLOCK lanes as in kernels.py; the work buffer is the one of
+# kernels._drive (so that kernels._hydro and kernels._plant_block run on it unchanged) followed
+# by the rows below. Lane loops (thrusters, current, RK4, roll and pitch)
 # vectorise over boats; the wave loads vectorise over one boat's components instead, in chunks
 # of CHUNK lanes, so that a single boat in a 40-component sea is as fast per boat as a fleet.
 
