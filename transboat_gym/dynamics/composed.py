@@ -9,7 +9,7 @@ loop in ``plant.py`` stays the readable definition (``plant_step(..., fast=False
 ``docs/design/kernels.md``, "The composed plant".
 
 Boats go through in blocks of :data:`.kernels.BLOCK` lanes, in a work buffer that begins as
-:mod:`.kernels`' (so that its ``_hydro`` and ``_plant_block``, the plant RK4, run on it
+:mod:`.kernels`' (so that its ``hydro`` and ``plant_block``, the plant RK4, run on it
 unchanged) and goes on with this module's rows; numba inlines them (and :func:`.trig.sincos`)
 into this module's cache entries, which :mod:`transboat_gym.kernel_cache` keys on those files.
 """
@@ -24,19 +24,19 @@ from numba import njit
 
 from .jit import INLINE, OPTS
 from .kernels import (
-    _CUR,
-    _DQ,
-    _F,
-    _L,
-    _OUT,
-    _Q,
-    _ROWS,
-    _TAU,
     BLOCK,
-    _gather,
-    _hydro,
-    _plant_block,
-    _scatter,
+    ROW_CUR,
+    ROW_DQ,
+    ROW_F,
+    ROW_L,
+    ROW_OUT,
+    ROW_Q,
+    ROW_TAU,
+    ROWS,
+    gather,
+    hydro,
+    plant_block,
+    scatter,
 )
 from .trig import sincos
 
@@ -52,14 +52,14 @@ __all__ = [
 
 # The numpy formulas of thrusters.py, wave_loads.py, attitude.py and current.py written out per
 # boat. Boats go through in blocks of BLOCK lanes as in kernels.py; the work buffer is the one of
-# kernels._drive (so that kernels._hydro and kernels._plant_block run on it unchanged) followed
+# kernels._drive (so that kernels.hydro and kernels.plant_block run on it unchanged) followed
 # by the rows below. Lane loops (thrusters, current, RK4, roll and pitch)
 # vectorise over boats; the wave loads vectorise over one boat's components instead, in chunks
 # of CHUNK lanes, so that a single boat in a 40-component sea is as fast per boat as a fleet.
 
 #: Wave components per chunk of the per-boat component loop.
 CHUNK = 64
-_THR = _ROWS * BLOCK  # actual thrust (4 rows)
+_THR = ROWS * BLOCK  # actual thrust (4 rows)
 _FC = _THR + 4 * BLOCK  # command clipped to the limits (4)
 _ATT = _FC + 4 * BLOCK  # [phi, p, theta, q] (4)
 _TIME = _ATT + 4 * BLOCK  # time at the start of the control step (1)
@@ -465,7 +465,7 @@ def _oscillators(w, nb, h, hc):
     boat has ``K <= 0`` (the numpy path raises there), else 0."""
     bad = 0
     for j in range(nb):
-        L = w[_L + j]
+        L = w[ROW_L + j]
         roll = pitch = 0.0
         for i in range(5):  # attitude._waterplane_inertia, centres (0, 0), (-L, 0), (0, L), ...
             ci_x = -L if i == 1 else (L if i == 3 else 0.0)
@@ -498,7 +498,7 @@ def _thrust_lag(w, nb, dec, mf):
             fc = w[_FC + k * BLOCK + j]
             err = w[_THR + k * BLOCK + j] - fc
             w[_THR + k * BLOCK + j] = fc + err * dk
-            w[_F + k * BLOCK + j] = fc + err * mk
+            w[ROW_F + k * BLOCK + j] = fc + err * mk
 
 
 @njit(**OPTS)
@@ -507,13 +507,13 @@ def _current_rows(w, nb, tm, hc):
     vx0, vy0, gxx, gxy = hc.current_vx, hc.current_vy, hc.shear_xx, hc.shear_xy
     gyx, gyy, mod, per = hc.shear_yx, hc.shear_yy, hc.modulation, hc.modulation_period
     for j in range(nb):
-        x, y = w[_Q + j], w[_Q + BLOCK + j]
+        x, y = w[ROW_Q + j], w[ROW_Q + BLOCK + j]
         vx = vx0 + (x * gxx + y * gxy)
         vy = vy0 + (x * gyx + y * gyy)
         if mod != 0.0:
             fac = 1.0 + mod * sincos(_TWO_PI * (w[_TIME + j] + tm) / per)[0]
             vx, vy = vx * fac, vy * fac
-        w[_CUR + j], w[_CUR + BLOCK + j] = vx, vy
+        w[ROW_CUR + j], w[ROW_CUR + BLOCK + j] = vx, vy
 
 
 @njit(**OPTS)
@@ -521,8 +521,8 @@ def _attitude_rows(w, nb, hc):
     """attitude.attitude_step under the wave heel plus attitude.thrust_heel of the mean force."""
     lev = hc.heel_lever
     for j in range(nb):
-        f1, f2 = w[_F + j], w[_F + BLOCK + j]
-        f3, f4 = w[_F + 2 * BLOCK + j], w[_F + 3 * BLOCK + j]
+        f1, f2 = w[ROW_F + j], w[ROW_F + BLOCK + j]
+        f3, f4 = w[ROW_F + 2 * BLOCK + j], w[ROW_F + 3 * BLOCK + j]
         moments = (w[_HEEL + j] + -lev * (f1 + f3), w[_HEEL + BLOCK + j] + lev * (f2 + f4))
         for axis in range(2):
             o = _OSC + axis * 7 * BLOCK + j
@@ -554,7 +554,7 @@ def _composed_drive(
     hc = _constants(hc_array)
     n = q_out.shape[0]
     w = np.empty(_PLANT_WORK)
-    wq, wf = w[_Q:_F].reshape((6, BLOCK)), w[_F:_L].reshape((4, BLOCK))
+    wq, wf = w[ROW_Q:ROW_F].reshape((6, BLOCK)), w[ROW_F:ROW_L].reshape((4, BLOCK))
     dec, mf = np.empty(4), np.empty(4)
     for k in range(4):  # thrusters.first_order_lag's decay and mean factor over h
         tau = tconst[k]
@@ -566,12 +566,12 @@ def _composed_drive(
     for blk in range((n + BLOCK - 1) // BLOCK):
         s0 = blk * BLOCK
         nb = min(BLOCK, n - s0)
-        _hydro(coef, l, L0, s0, nb, w)
-        _gather(q, True, s0, nb, w[_Q:_F])
-        _gather(thrust, True, s0, nb, w[_THR:_FC])
-        _gather(att, True, s0, nb, w[_ATT:_TIME])
-        _gather(tau_ext, True, s0, nb, w[_TEXT:_HEEL])
-        _gather(f_cmd, True, s0, nb, w[_FC:_ATT])
+        hydro(coef, l, L0, s0, nb, w)
+        gather(q, True, s0, nb, w[ROW_Q:ROW_F])
+        gather(thrust, True, s0, nb, w[_THR:_FC])
+        gather(att, True, s0, nb, w[_ATT:_TIME])
+        gather(tau_ext, True, s0, nb, w[_TEXT:_HEEL])
+        gather(f_cmd, True, s0, nb, w[_FC:_ATT])
         for k in range(4):  # thrusters.ThrusterLimits.clip
             for j in range(nb):
                 lim = s0 + j if f_min.shape[0] > 1 else 0
@@ -581,16 +581,18 @@ def _composed_drive(
             w[_TIME + j] = time[s0 + j]
             lj = l[s0 + j] if l.shape[0] > 1 else l[0]
             dq = _horner_lane(drag_x, s0 + j if drag_x.shape[0] > 1 else 0, lj)
-            w[_DQ + j], w[_DQ + BLOCK + j] = dq, dq
-            w[_DQ + 2 * BLOCK + j] = _horner_lane(drag_n, s0 + j if drag_n.shape[0] > 1 else 0, lj)
-            w[_CUR + j] = w[_CUR + BLOCK + j] = 0.0
+            w[ROW_DQ + j], w[ROW_DQ + BLOCK + j] = dq, dq
+            w[ROW_DQ + 2 * BLOCK + j] = _horner_lane(
+                drag_n, s0 + j if drag_n.shape[0] > 1 else 0, lj
+            )
+            w[ROW_CUR + j] = w[ROW_CUR + BLOCK + j] = 0.0
             w[_HEEL + j] = w[_HEEL + BLOCK + j] = 0.0
         if has_att and _oscillators(w, nb, h, hc):
             status |= 2
         if has_waves:  # the mean drift, once per control step at the starting heading
             for j in range(nb):
                 pb = s0 + j if pack.shape[0] > 1 else 0
-                d = _boat_drift(flat, nch, ncomp, pb, w[_Q + 2 * BLOCK + j], w[_L + j], hc, w)
+                d = _boat_drift(flat, nch, ncomp, pb, w[ROW_Q + 2 * BLOCK + j], w[ROW_L + j], hc, w)
                 w[_DRIFT + j], w[_DRIFT + BLOCK + j], w[_DRIFT + 2 * BLOCK + j] = d
         for i in range(substeps):
             tm = (i + 0.5) * h
@@ -598,27 +600,27 @@ def _composed_drive(
             if has_waves:
                 for j in range(nb):
                     pb = s0 + j if pack.shape[0] > 1 else 0
-                    x, y, psi = w[_Q + j], w[_Q + BLOCK + j], w[_Q + 2 * BLOCK + j]
+                    x, y, psi = w[ROW_Q + j], w[ROW_Q + BLOCK + j], w[ROW_Q + 2 * BLOCK + j]
                     X, Y, N, K, M = _boat_wave_loads(
-                        flat, nch, ncomp, pb, x, y, psi, w[_TIME + j] + tm, w[_L + j], hc, w
+                        flat, nch, ncomp, pb, x, y, psi, w[_TIME + j] + tm, w[ROW_L + j], hc, w
                     )
                     for k, load in enumerate((X, Y, N)):
                         o = k * BLOCK + j
-                        w[_TAU + o] = load + w[_DRIFT + o] + w[_TEXT + o]
+                        w[ROW_TAU + o] = load + w[_DRIFT + o] + w[_TEXT + o]
                     w[_HEEL + j], w[_HEEL + BLOCK + j] = K, M
             else:
                 for k in range(3):
                     for j in range(nb):
-                        w[_TAU + k * BLOCK + j] = w[_TEXT + k * BLOCK + j]
+                        w[ROW_TAU + k * BLOCK + j] = w[_TEXT + k * BLOCK + j]
             if has_current:
                 _current_rows(w, nb, tm, hc)
-            _plant_block(wq, 0, wf, 0, w, nb, h)
+            plant_block(wq, 0, wf, 0, w, nb, h)
             for k in range(6):
                 for j in range(nb):
-                    w[_Q + k * BLOCK + j] = w[_OUT + k * BLOCK + j]
+                    w[ROW_Q + k * BLOCK + j] = w[ROW_OUT + k * BLOCK + j]
             if has_att:
                 _attitude_rows(w, nb, hc)
-        _scatter(w, True, s0, nb, q_out)
+        scatter(w, True, s0, nb, q_out)
         for j in range(nb):
             t = 0.0
             for k in range(4):
@@ -626,7 +628,7 @@ def _composed_drive(
                 att_out[s0 + j, k] = w[_ATT + k * BLOCK + j]
                 t += w[_THR + k * BLOCK + j] + w[_ATT + k * BLOCK + j]
             for k in range(6):
-                t += w[_OUT + k * BLOCK + j]
+                t += w[ROW_OUT + k * BLOCK + j]
             if (t - t) != 0.0:
                 status |= 1
     return status
@@ -641,7 +643,7 @@ def composed_step(
 
     ``substeps`` sub-steps of ``h`` [s]; in each, as plant.py: the thrust lag, the wave loads
     at the sub-step's midpoint time and its starting pose (plus the mean drift, evaluated once
-    at the start), the current, one RK4 step (``kernels._plant_block``), roll and pitch.
+    at the start), the current, one RK4 step (``kernels.plant_block``), roll and pitch.
 
     Args (rows, boat axis first, ``N | 1`` broadcasts one boat's row):
         q: ``(N, 6)``; time: ``(N,)`` [s]; thrust: ``(N, 4)`` actual force [N]; att:

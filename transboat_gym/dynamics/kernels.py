@@ -20,7 +20,7 @@ Entry points (none checks its inputs; ``dynamics.step`` is the checked one):
 * :func:`coefficients` - a ``TransBoatParams`` as the ``(coef, L0)`` pair the kernels take.
 
 One control step of the composed plant (thrust lag, waves, current, drag, roll and pitch) is
-:mod:`.composed`, which runs this module's block machinery (``_hydro``, ``_plant_block``, the
+:mod:`.composed`, which runs this module's block machinery (``hydro``, ``plant_block``, the
 work buffer's rows) on a longer buffer.
 
 The batched entry points are thin Python functions over one compiled loop, :func:`_drive`, so
@@ -51,15 +51,28 @@ from .trig import sincos
 
 __all__ = [
     "BLOCK",
+    "ROWS",
+    "ROW_CUR",
+    "ROW_DQ",
+    "ROW_F",
+    "ROW_H",
+    "ROW_L",
+    "ROW_OUT",
+    "ROW_Q",
+    "ROW_TAU",
     "cached_coefficients",
     "coefficients",
+    "gather",
+    "hydro",
     "paper_step_aos",
     "paper_step_single",
     "paper_step_single_into",
     "paper_step_soa",
     "paper_step_soa_parallel",
+    "plant_block",
     "plant_step_aos",
     "plant_step_soa",
+    "scatter",
 ]
 
 
@@ -147,17 +160,18 @@ _plant_rk4 = _make_rk4(_plant_rates)
 BLOCK = 128
 # Row offsets in the work buffer. Being compile-time constants is what lets LLVM prove the rows
 # disjoint and vectorise: a loop over rows of distinct runtime arrays is not vectorised.
-_Q, _F, _L = 0, 6 * BLOCK, 10 * BLOCK  # gathered q (6 rows), f (4), where not read in place; L
-_H = 11 * BLOCK  # m1, m2, m3, Xu, Yv, Nr (Horner), then the 9 rows of _scaled
-_TAU, _CUR, _DQ = 20 * BLOCK, 23 * BLOCK, 25 * BLOCK  # plant: tau_ext (3), current (2), D_q (3)
-_OUT = 28 * BLOCK  # the new q (6 rows)
-_ROWS = 34
+# Public, with ROWS, gather, scatter, hydro and plant_block: composed.py's buffer extends this.
+ROW_Q, ROW_F, ROW_L = 0, 6 * BLOCK, 10 * BLOCK  # gathered q (6), f (4) if not read in place; L
+ROW_H = 11 * BLOCK  # m1, m2, m3, Xu, Yv, Nr (Horner), then the 9 rows of _scaled
+ROW_TAU, ROW_CUR, ROW_DQ = 20 * BLOCK, 23 * BLOCK, 25 * BLOCK  # plant: tau_ext 3, current 2, D_q 3
+ROW_OUT = 28 * BLOCK  # the new q (6 rows)
+ROWS = 34
 
 
 # Loops below index from 0 (views) or with unsigned offsets, so that numba's negative-index
 # wraparound folds away: a select left in an address stops the vectoriser.
 @njit(**OPTS)
-def _gather(src, aos, s0, nb, dst):
+def gather(src, aos, s0, nb, dst):
     """Boats ``s0 .. s0 + nb`` of ``src`` into lanes ``0 .. nb`` of the rows of ``dst``.
 
     ``src`` is ``(., rows)`` if ``aos`` else ``(rows, .)``; a single boat is broadcast.
@@ -181,32 +195,32 @@ def _gather(src, aos, s0, nb, dst):
 
 
 @njit(**OPTS)
-def _scatter(w, aos, s0, nb, out):
+def scatter(w, aos, s0, nb, out):
     """The new state, lanes ``0 .. nb``, into boats ``s0 ..`` of ``out``."""
     if aos:
         blk = out[s0 : s0 + nb]
         for j in range(nb):
             for k in range(6):
-                blk[j, k] = w[_OUT + k * BLOCK + j]
+                blk[j, k] = w[ROW_OUT + k * BLOCK + j]
     else:
         for k in range(6):
             row = out[k, s0 : s0 + nb]
             for j in range(nb):
-                row[j] = w[_OUT + k * BLOCK + j]
+                row[j] = w[ROW_OUT + k * BLOCK + j]
 
 
 @njit(**OPTS)
-def _hydro(coef, l, L0, s0, nb, w):
+def hydro(coef, l, L0, s0, nb, w):
     """Eq. (18) by Horner, ``coef (P, 6, K)`` with ``P`` in {1, N}, ``l (1 | N,)``; then _scaled."""
     if l.shape[0] == 1:
         for j in range(nb):
-            w[_L + j] = l[0]
+            w[ROW_L + j] = l[0]
     else:
         ls = l[s0 : s0 + nb]
         for j in range(nb):
-            w[_L + j] = ls[j]
+            w[ROW_L + j] = ls[j]
     for a in range(6):
-        row = w[_H + a * BLOCK : _H + (a + 1) * BLOCK]
+        row = w[ROW_H + a * BLOCK : ROW_H + (a + 1) * BLOCK]
         if coef.shape[0] == 1:
             c0 = coef[0, a, 0]
             for j in range(nb):
@@ -214,27 +228,27 @@ def _hydro(coef, l, L0, s0, nb, w):
             for k in range(1, coef.shape[2]):
                 ck = coef[0, a, k]
                 for j in range(nb):
-                    row[j] = row[j] * w[_L + j] + ck
+                    row[j] = row[j] * w[ROW_L + j] + ck
         else:  # one polynomial per boat: strided loads, still one vector loop per power
             cs = coef[s0 : s0 + nb]
             for j in range(nb):
                 row[j] = cs[j, a, 0]
             for k in range(1, coef.shape[2]):
                 for j in range(nb):
-                    row[j] = row[j] * w[_L + j] + cs[j, a, k]
+                    row[j] = row[j] * w[ROW_L + j] + cs[j, a, k]
     for j in range(nb):
         i1, i2, i3, a1, b1, a2, b2, a3, b3 = _scaled(
-            w[_H + j],
-            w[_H + BLOCK + j],
-            w[_H + 2 * BLOCK + j],
-            w[_H + 3 * BLOCK + j],
-            w[_H + 4 * BLOCK + j],
-            w[_H + 5 * BLOCK + j],
+            w[ROW_H + j],
+            w[ROW_H + BLOCK + j],
+            w[ROW_H + 2 * BLOCK + j],
+            w[ROW_H + 3 * BLOCK + j],
+            w[ROW_H + 4 * BLOCK + j],
+            w[ROW_H + 5 * BLOCK + j],
         )
-        w[_H + j], w[_H + BLOCK + j], w[_H + 2 * BLOCK + j] = i1, i2, i3
-        w[_H + 3 * BLOCK + j], w[_H + 4 * BLOCK + j], w[_H + 5 * BLOCK + j] = a1, b1, a2
-        w[_H + 6 * BLOCK + j], w[_H + 7 * BLOCK + j], w[_H + 8 * BLOCK + j] = b2, a3, b3
-        w[_L + j] = w[_L + j] + L0
+        w[ROW_H + j], w[ROW_H + BLOCK + j], w[ROW_H + 2 * BLOCK + j] = i1, i2, i3
+        w[ROW_H + 3 * BLOCK + j], w[ROW_H + 4 * BLOCK + j], w[ROW_H + 5 * BLOCK + j] = a1, b1, a2
+        w[ROW_H + 6 * BLOCK + j], w[ROW_H + 7 * BLOCK + j], w[ROW_H + 8 * BLOCK + j] = b2, a3, b3
+        w[ROW_L + j] = w[ROW_L + j] + L0
 
 
 @njit(**INLINE)
@@ -244,10 +258,10 @@ def _forces(f, k, w, j):
     return (
         f2 + f4,
         f1 + f3,
-        w[_L + j] * (f3 + f4 - f1 - f2),
-        w[_H + j],
-        w[_H + BLOCK + j],
-        w[_H + 2 * BLOCK + j],
+        w[ROW_L + j] * (f3 + f4 - f1 - f2),
+        w[ROW_H + j],
+        w[ROW_H + BLOCK + j],
+        w[ROW_H + 2 * BLOCK + j],
     )
 
 
@@ -255,24 +269,24 @@ def _forces(f, k, w, j):
 def _params(X, Y, N, w, j):
     """``p`` of :func:`_paper_rates` for lane ``j`` from the body force ``tau = (X, Y, N)``."""
     return (
-        X * w[_H + j],
-        Y * w[_H + BLOCK + j],
-        N * w[_H + 2 * BLOCK + j],
-        w[_H + 3 * BLOCK + j],
-        w[_H + 4 * BLOCK + j],
-        w[_H + 5 * BLOCK + j],
-        w[_H + 6 * BLOCK + j],
-        w[_H + 7 * BLOCK + j],
-        w[_H + 8 * BLOCK + j],
+        X * w[ROW_H + j],
+        Y * w[ROW_H + BLOCK + j],
+        N * w[ROW_H + 2 * BLOCK + j],
+        w[ROW_H + 3 * BLOCK + j],
+        w[ROW_H + 4 * BLOCK + j],
+        w[ROW_H + 5 * BLOCK + j],
+        w[ROW_H + 6 * BLOCK + j],
+        w[ROW_H + 7 * BLOCK + j],
+        w[ROW_H + 8 * BLOCK + j],
     )
 
 
 @njit(**INLINE)
 def _store(w, j, new):
-    """The new state into lane ``j`` of the ``_OUT`` rows; 1 if it is not finite, else 0."""
+    """The new state into lane ``j`` of the ``ROW_OUT`` rows; 1 if it is not finite, else 0."""
     x, y, psi, u, v, r = new
-    w[_OUT + j], w[_OUT + BLOCK + j], w[_OUT + 2 * BLOCK + j] = x, y, psi
-    w[_OUT + 3 * BLOCK + j], w[_OUT + 4 * BLOCK + j], w[_OUT + 5 * BLOCK + j] = u, v, r
+    w[ROW_OUT + j], w[ROW_OUT + BLOCK + j], w[ROW_OUT + 2 * BLOCK + j] = x, y, psi
+    w[ROW_OUT + 3 * BLOCK + j], w[ROW_OUT + 4 * BLOCK + j], w[ROW_OUT + 5 * BLOCK + j] = u, v, r
     t = x + y + psi + u + v + r  # non-finite if any entry is (or, harmlessly, on overflow)
     return (t - t) != 0.0
 
@@ -282,7 +296,7 @@ def _paper_block(q, q0, f, f0, w, nb, dt):
     """One RK4 step of lanes ``0 .. nb``: boats ``q0 ..`` of ``q (6, .)``, ``f0 ..`` of ``f``.
 
     ``q``/``f`` are the caller's SoA arrays or views of the work buffer. Writes the new state
-    to the ``_OUT`` rows and returns how many boats became non-finite.
+    to the ``ROW_OUT`` rows and returns how many boats became non-finite.
     """
     bad = 0
     q0, f0 = np.uint64(q0), np.uint64(f0)
@@ -296,21 +310,21 @@ def _paper_block(q, q0, f, f0, w, nb, dt):
 
 
 @njit(**OPTS)
-def _plant_block(q, q0, f, f0, w, nb, dt):
+def plant_block(q, q0, f, f0, w, nb, dt):
     """:func:`_paper_block` with ``tau_ext``, ``current`` and ``quad_drag`` from their rows."""
     bad = 0
     q0, f0 = np.uint64(q0), np.uint64(f0)
     for j in range(np.uint64(nb)):
         i = q0 + j
         X, Y, N, i1, i2, i3 = _forces(f, f0 + j, w, j)
-        X, Y, N = X + w[_TAU + j], Y + w[_TAU + BLOCK + j], N + w[_TAU + 2 * BLOCK + j]
+        X, Y, N = X + w[ROW_TAU + j], Y + w[ROW_TAU + BLOCK + j], N + w[ROW_TAU + 2 * BLOCK + j]
         p = (
             *_params(X, Y, N, w, j),
-            w[_CUR + j],
-            w[_CUR + BLOCK + j],
-            w[_DQ + j] * i1,
-            w[_DQ + BLOCK + j] * i2,
-            w[_DQ + 2 * BLOCK + j] * i3,
+            w[ROW_CUR + j],
+            w[ROW_CUR + BLOCK + j],
+            w[ROW_DQ + j] * i1,
+            w[ROW_DQ + BLOCK + j] * i2,
+            w[ROW_DQ + 2 * BLOCK + j] * i3,
         )
         new = _plant_rk4(q[0, i], q[1, i], q[2, i], q[3, i], q[4, i], q[5, i], p, dt)
         bad += _store(w, j, new)
@@ -325,9 +339,9 @@ def _drive(q, f, l, dt, coef, L0, tau_ext, current, quad_drag, out, aos, plant, 
     ``plant`` adds the extras (otherwise unread). Returns the number of non-finite new states.
     """
     n = out.shape[0] if aos else out.shape[1]
-    w = np.empty(_ROWS * BLOCK)
-    wq, wf = w[_Q:_F], w[_F:_L]
-    wt, wc, wd = w[_TAU:_CUR], w[_CUR:_DQ], w[_DQ:_OUT]
+    w = np.empty(ROWS * BLOCK)
+    wq, wf = w[ROW_Q:ROW_F], w[ROW_F:ROW_L]
+    wt, wc, wd = w[ROW_TAU:ROW_CUR], w[ROW_CUR:ROW_DQ], w[ROW_DQ:ROW_OUT]
     # SoA inputs with a column per boat are read in place; rows and shared boats are gathered
     q_direct = not aos and q.shape[1] == n
     f_direct = not aos and f.shape[1] == n
@@ -339,23 +353,23 @@ def _drive(q, f, l, dt, coef, L0, tau_ext, current, quad_drag, out, aos, plant, 
         s0 = b * BLOCK
         nb = min(BLOCK, n - s0)
         if not shared or b == b0:  # shared: the same hydrodynamic rows for every block
-            _hydro(coef, l, L0, s0, BLOCK if shared else nb, w)
+            hydro(coef, l, L0, s0, BLOCK if shared else nb, w)
         qs, q0 = q, s0
         if not q_direct:
-            _gather(q, aos, s0, nb, wq)
+            gather(q, aos, s0, nb, wq)
             qs, q0 = wq.reshape((6, BLOCK)), 0
         fs, f0 = f, s0
         if not f_direct:
-            _gather(f, aos, s0, nb, wf)
+            gather(f, aos, s0, nb, wf)
             fs, f0 = wf.reshape((4, BLOCK)), 0
         if plant:
-            _gather(tau_ext, aos, s0, nb, wt)
-            _gather(current, aos, s0, nb, wc)
-            _gather(quad_drag, aos, s0, nb, wd)
-            bad += _plant_block(qs, q0, fs, f0, w, nb, dt)
+            gather(tau_ext, aos, s0, nb, wt)
+            gather(current, aos, s0, nb, wc)
+            gather(quad_drag, aos, s0, nb, wd)
+            bad += plant_block(qs, q0, fs, f0, w, nb, dt)
         else:
             bad += _paper_block(qs, q0, fs, f0, w, nb, dt)
-        _scatter(w, aos, s0, nb, out)
+        scatter(w, aos, s0, nb, out)
     return bad
 
 
