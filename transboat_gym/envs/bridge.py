@@ -104,17 +104,17 @@ class BridgeCore(BoatBatch):
         self._quad_block = np.array(self.block.quadratic()).reshape(3, 1)
 
         self.qb = np.zeros((6, n))  # the active block of each env, SoA like q
-        self.active = np.zeros(n, dtype=np.bool_)
-        self.carrying = np.zeros(n, dtype=np.bool_)
-        self.held = np.zeros(n, dtype=np.bool_)
-        self.hold = np.zeros((3, n))
-        self.n_placed = np.zeros(n, dtype=np.int64)
+        # the per-env task state, one record per env (tasks.bridge.BRIDGE_STATE), passed to the
+        # kernels as one argument; the attributes below are views of its fields (not copies)
+        self.state = np.zeros(n, dtype=task.BRIDGE_STATE)
+        self.active = self.state["active"]
+        self.carrying = self.state["carrying"]
+        self.held = self.state["held"]
+        self.n_placed = self.state["n_placed"]
+        self.energy = self.state["energy"]
+        self.success = self.state["success"]
         self.placed = np.zeros((n, self.n_blocks, 3))
         self.place_err = np.zeros((n, self.n_blocks))
-        self.energy = np.zeros(n)
-        self.success = np.zeros(n, dtype=np.bool_)
-        self._d_last = np.zeros(n)
-        self._key_last = np.zeros(n, dtype=np.int64)
         self.obs = np.zeros((n, self.n_obs))
         self.terms = np.zeros((n, len(task.BRIDGE_TERMS)))
         self.reward = np.zeros(n)
@@ -162,10 +162,9 @@ class BridgeCore(BoatBatch):
         if self.randomize > 0:  # reset_boats drew new coefficients into coef[idx]
             self._coef_base[idx] = self.coef[idx]
         task.bridge_reset(
-            idx, self.q, self.l, self.attitude, self.qb, self.active, self.carrying, self.held,
-            self.n_placed, self.placed, self.place_err, self.coef, self._coef_base, self.slots,
-            self._P, self._D, self.energy, self._d_last, self._key_last, self.terms,
-            self.reward, self.terminated, self.success,
+            idx, self.q, self.l, self.attitude, self.qb, self.state, self.placed,
+            self.place_err, self.coef, self._coef_base, self.slots, self._P, self._D,
+            self.terms, self.reward, self.terminated,
         )  # fmt: skip
         self.params_changed()
         self._observe()
@@ -175,9 +174,8 @@ class BridgeCore(BoatBatch):
     ) -> None:
         a = check_action_batch(action, self.n, self.n_act)
         forced = task.bridge_forces(
-            self.q, self.l, self.attitude, a, self.mag_col, self.qb, self.active,
-            self.carrying, self.held, self._coef_base, self._P, self._D, self.dt, self._tau,
-            self._tau_b, self._closing0,
+            self.q, self.l, self.attitude, a, self.mag_col, self.qb, self.state,
+            self._coef_base, self._P, self._D, self.dt, self._tau, self._tau_b, self._closing0,
         )  # fmt: skip
         # nothing pulls anywhere: the fast paper kernel (bit-equal to the tau_ext one with zeros)
         self.apply(a, rngs, skip, self._tau if forced else None)
@@ -187,10 +185,9 @@ class BridgeCore(BoatBatch):
         )  # fmt: skip
         flags = task.bridge_transition(
             self.q, self.l, self.attitude, self.f, self.action, self._closing0, 4, self.mag_col,
-            self.qb, self.active, self.carrying, self.held, self.hold, self.n_placed,
-            self.placed, self.place_err, self.slots, self.coef, self._coef_base, self._delta,
-            self._P, self._D, self._w, self.dt, self.energy, self._d_last, self._key_last,
-            self.terms, self.reward, self.terminated, self.success,
+            self.qb, self.state, self.placed, self.place_err, self.slots, self.coef,
+            self._coef_base, self._delta, self._P, self._D, self._w, self.dt, self.terms,
+            self.reward, self.terminated,
         )  # fmt: skip
         # flags & 1: a hold or a capture moved q in place, which every backend steps on from
         if flags & 2:  # a block carried or let go: the boats' coefficients changed
@@ -199,9 +196,8 @@ class BridgeCore(BoatBatch):
 
     def _observe(self) -> None:
         task.bridge_observe(
-            self.meas, self.l, self.attitude, self.action, self.mag_col, self.qb, self.active,
-            self.carrying, self.held, self.n_placed, self.slots, self._P, self._D,
-            self.obs_low, self.obs_high, self.obs,
+            self.meas, self.l, self.attitude, self.action, self.mag_col, self.qb, self.state,
+            self.slots, self._P, self._D, self.obs_low, self.obs_high, self.obs,
         )  # fmt: skip
 
     def place_boat(self, i: int, q: Any, attitude: Any = None) -> None:

@@ -74,6 +74,7 @@ from .pickup import (
 
 __all__ = [
     "BRIDGE_OBS",
+    "BRIDGE_STATE",
     "BRIDGE_TERMS",
     "COLLISION",
     "EFFORT",
@@ -111,6 +112,28 @@ OBS_HIGH = np.array(
 OBS_LOW = -OBS_HIGH.copy()
 OBS_LOW[13:] = 0.0
 
+#: Per-env task state, one record per env (``np.zeros(N, dtype=BRIDGE_STATE)``; the env core
+#: holds one such array and reads its fields as views, ``state["carrying"]``):
+#: ``active`` a block is left to fetch; ``carrying`` the magnet holds a block; ``held`` the
+#: magnet holds the boat to the bridge; ``n_placed`` blocks attached (the next slot's index);
+#: ``hold (3,)`` where a held boat is kept ``[x, y, psi]`` [m, m, rad]; ``energy`` the
+#: thrusters' mechanical work so far [J]; ``d_last, key_last`` the progress term's last
+#: distance [m] and target key (see ``_goal``); ``success`` every block is placed.
+BRIDGE_STATE = np.dtype(
+    [
+        ("active", np.bool_),
+        ("carrying", np.bool_),
+        ("held", np.bool_),
+        ("success", np.bool_),
+        ("n_placed", np.int64),
+        ("key_last", np.int64),
+        ("d_last", np.float64),
+        ("energy", np.float64),
+        ("hold", np.float64, (3,)),
+    ],
+    align=True,
+)
+
 
 @dataclass(frozen=True)
 class BridgeWeights:
@@ -130,14 +153,14 @@ class BridgeWeights:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _goal(x, y, psi, u, v, r, phi, theta, l, i, qb, active, carrying, k, slots, P, D):
+def _goal(x, y, psi, u, v, r, phi, theta, l, i, qb, state, k, slots, P, D):
     """The current target: ``(key, dx, dy, yaw error, distance)``, ``(dx, dy)`` pool frame.
 
     ``key`` names it (``2k`` pick block ``k``, ``2k + 1`` carry it, ``2 n`` done), so that the
     progress term is not paid across a change of target."""
-    if not active[i]:
+    if not state[i].active:
         return 2 * int(D[N_BLOCKS]), 0.0, 0.0, 0.0, 0.0
-    if carrying[i]:
+    if state[i].carrying:
         d = l + P[ARM0] + D[HALF_W]
         dx = slots[k, 0] - (x + math.cos(psi) * d)
         dy = slots[k, 1] - (y + math.sin(psi) * d)
@@ -172,8 +195,7 @@ def thruster_power(f, i, u, v, r, L):
 
 @njit(cache=True, error_model="numpy")
 def bridge_forces(
-    q, l, attitude, action, mag_col, qb, active, carrying, held, base, P, D, dt, tau, tau_b,
-    closing0,
+    q, l, attitude, action, mag_col, qb, state, base, P, D, dt, tau, tau_b, closing0
 ):  # fmt: skip
     """Body-frame forces over the coming step, from the state before it: on the boats ``tau
     (3, N)`` and on the active blocks ``tau_b (3, N)`` [N, N, N m]; and the interface's closing
@@ -185,20 +207,21 @@ def bridge_forces(
     mass, ``d`` the distance): held over the step, a stronger pull would carry the faces
     through each other, as no contact force stops them. Carrying: the block's quadratic drag,
     taken at its centre (its linear damping and inertia are in the boat's coefficients).
-    Writes ``tau``, ``tau_b`` and ``closing0``; returns the number of boats with a non-zero
-    force."""
+    Reads ``state (N,)`` (``BRIDGE_STATE``: ``active, carrying, held``). Writes ``tau``,
+    ``tau_b`` and ``closing0``; returns the number of boats with a non-zero force."""
     forced = 0
     for i in range(q.shape[1]):
+        st = state[i]
         tau[0, i] = tau[1, i] = tau[2, i] = 0.0
         tau_b[0, i] = tau_b[1, i] = tau_b[2, i] = 0.0
         closing0[i] = 0.0
-        if carrying[i]:
+        if st.carrying:
             tau[0, i], tau[1, i], tau[2, i] = carried_block_drag(
                 q[3, i], q[4, i], q[5, i], l[i], P, D
             )
             forced += 1
             continue
-        if not active[i]:
+        if not st.active:
             continue
         psi = q[2, i]
         g = pickup_geometry(
@@ -207,7 +230,7 @@ def bridge_forces(
         )  # fmt: skip
         gap, lat, e, a, hy, fx, fy = g[0], g[1], g[2], g[5], g[6], g[9], g[10]
         closing0[i] = g[3]
-        if held[i] or not action[i, mag_col] > 0.0 or math.cos(e) <= 0.0:
+        if st.held or not action[i, mag_col] > 0.0 or math.cos(e) <= 0.0:
             continue
         w = magnet_wrench(
             psi, gap, lat, a, hy, fx, fy, horner(base, i, 0, l[i]), qb[0, i], qb[1, i],
@@ -223,37 +246,37 @@ def bridge_forces(
 
 @njit(cache=True, error_model="numpy")
 def bridge_reset(
-    idx, q, l, attitude, qb, active, carrying, held, n_placed, placed, place_err, coef, base,
-    slots, P, D, energy, d_last, key_last, terms, reward, terminated, success,
+    idx, q, l, attitude, qb, state, placed, place_err, coef, base, slots, P, D, terms, reward,
+    terminated,
 ):  # fmt: skip
     """Task state of the envs ``idx`` after their boats were put at their start: the first
     block at the pickup point, at rest; nothing placed; the boats' own coefficients; the
-    progress term's potential. Writes, in the rows of ``idx``: ``qb, active, carrying, held,
-    n_placed, placed, place_err, coef`` (from ``base``), ``energy, d_last, key_last, terms,
-    reward, terminated, success``."""
+    progress term's potential. Writes, in the rows of ``idx``: ``qb``; ``state`` (a
+    ``BRIDGE_STATE`` record array; its fields ``active, carrying, held, n_placed, energy,
+    d_last, key_last, success``); ``placed, place_err, coef`` (from ``base``), ``terms,
+    reward, terminated``."""
     for i in idx:
+        st = state[i]
         qb[0, i], qb[1, i], qb[2, i] = D[PICK_X], D[PICK_Y], D[PICK_PSI]
         qb[3, i] = qb[4, i] = qb[5, i] = 0.0
-        active[i], carrying[i], held[i] = True, False, False
-        n_placed[i] = 0
+        st.active, st.carrying, st.held = True, False, False
+        st.n_placed = 0
         placed[i, :, :] = 0.0
         place_err[i, :] = 0.0
         coef[i, :, :] = base[i, :, :]
-        energy[i], reward[i], terminated[i], success[i] = 0.0, 0.0, False, False
+        st.energy, reward[i], terminated[i], st.success = 0.0, 0.0, False, False
         terms[i, :] = 0.0
         key, _, _, _, dist = _goal(
             q[0, i], q[1, i], q[2, i], q[3, i], q[4, i], q[5, i], attitude[i, 0],
-            attitude[i, 1], l[i], i, qb, active, carrying, 0, slots, P, D,
+            attitude[i, 1], l[i], i, qb, state, 0, slots, P, D,
         )  # fmt: skip
-        key_last[i], d_last[i] = key, dist
+        st.key_last, st.d_last = key, dist
 
 
 @njit(cache=True, error_model="numpy")
 def bridge_transition(
-    q, l, attitude, f, action, closing0, n_thrust, mag_col, qb, active, carrying, held, hold,
-    n_placed,
-    placed, place_err, slots, coef, base, delta, P, D, weights, dt, energy, d_last, key_last,
-    terms, reward, terminated, success,
+    q, l, attitude, f, action, closing0, n_thrust, mag_col, qb, state, placed, place_err, slots,
+    coef, base, delta, P, D, weights, dt, terms, reward, terminated,
 ):  # fmt: skip
     """Hold, carry, release, capture, attachment, energy, reward terms and termination of ``N``
     envs after the boats (``q``) and the blocks (``qb``) were stepped.
@@ -262,43 +285,45 @@ def bridge_transition(
     a capture needs the docking system's envelope at the end of the step and a slow approach
     (``closing0``, from :func:`bridge_forces`) at its start (``docking.capture_ok``).
     Writes ``q`` (a hold, a capture), ``qb`` (a carried, captured, walled or placed block, the
-    next one), ``active, carrying, held, hold, n_placed, placed, place_err``, ``coef`` (a
-    block taken or let go: ``base`` plus or minus ``delta``), ``energy`` [J], ``d_last,
-    key_last``, ``terms (N, 7)`` (indexed by ``PROGRESS`` ...), ``reward, terminated,
-    success``. Returns bit flags: 1 if some boat's state was changed here, 2 if some boat's
-    coefficients were."""
+    next one), ``state`` (a ``BRIDGE_STATE`` record array: every field, ``active, carrying,
+    held, n_placed, hold, energy`` [J], ``d_last, key_last, success``), ``placed,
+    place_err``, ``coef`` (a block taken or let go: ``base`` plus or minus ``delta``), ``terms
+    (N, 7)`` (indexed by ``PROGRESS`` ...), ``reward, terminated``. Returns bit flags: 1 if
+    some boat's state was changed here, 2 if some boat's coefficients were."""
     flags = 0
     nb = int(D[N_BLOCKS])
     for i in range(q.shape[1]):
+        st = state[i]
+        hold = st.hold
         magnet_on = action[i, mag_col] > 0.0
         pick = place = perr = 0.0
-        if held[i]:  # docked to the bridge: thrusters (< 40 N) stay far below the 340 N hold
-            q[0, i], q[1, i], q[2, i] = hold[0, i], hold[1, i], hold[2, i]
+        if st.held:  # docked to the bridge: thrusters (< 40 N) stay far below the 340 N hold
+            q[0, i], q[1, i], q[2, i] = hold[0], hold[1], hold[2]
             q[3, i] = q[4, i] = q[5, i] = 0.0
             flags |= 1
-            held[i] = magnet_on
-        if carrying[i]:
+            st.held = magnet_on
+        if st.carrying:
             carry_pose(q, i, l[i], qb, P, D)
             if not magnet_on:  # let go: the block floats on with its velocity
-                carrying[i] = False
+                st.carrying = False
                 set_carry_coefficients(coef, base, delta, i, False)
                 flags |= 2
                 pick = -weights[PICKUP]
-        elif active[i] and magnet_on and not held[i]:
+        elif st.active and magnet_on and not st.held:
             g = pickup_geometry(
                 q[0, i], q[1, i], q[2, i], q[3, i], q[4, i], q[5, i], attitude[i, 0],
                 attitude[i, 1], l[i], qb, i, P, D,
             )  # fmt: skip
             if capture_ok(True, g[0], g[1], math.cos(g[2]), closing0[i], g[4], P):
                 capture(q, i, l[i], qb, base, P, D)
-                carrying[i] = True
+                st.carrying = True
                 set_carry_coefficients(coef, base, delta, i, True)
                 flags |= 3
                 pick = weights[PICKUP]
-        if active[i] and not carrying[i]:
+        if st.active and not st.carrying:
             keep_in_pool(qb, i, D)
-        if active[i]:  # the permanent magnets take hold only at the slot, within tolerance
-            k = n_placed[i]
+        if st.active:  # the permanent magnets take hold only at the slot, within tolerance
+            k = st.n_placed
             ex, ey = qb[0, i] - slots[k, 0], qb[1, i] - slots[k, 1]
             c, s = math.cos(slots[k, 2]), math.sin(slots[k, 2])
             along, across = c * ex + s * ey, -s * ex + c * ey
@@ -310,42 +335,42 @@ def bridge_transition(
                 placed[i, k, 0], placed[i, k, 1], placed[i, k, 2] = qb[0, i], qb[1, i], qb[2, i]
                 dist = abs(across)
                 place_err[i, k] = dist
-                n_placed[i] = k + 1
+                st.n_placed = k + 1
                 place, perr = weights[PLACEMENT], -weights[PLACEMENT_ERROR] * dist
                 if pick < 0.0:  # let go into its slot: no drop
                     pick = 0.0
-                if carrying[i]:  # the boat stays docked to the block, now part of the bridge
-                    carrying[i], held[i] = False, True
+                if st.carrying:  # the boat stays docked to the block, now part of the bridge
+                    st.carrying, st.held = False, True
                     set_carry_coefficients(coef, base, delta, i, False)
-                    hold[0, i], hold[1, i], hold[2, i] = q[0, i], q[1, i], q[2, i]
+                    hold[0], hold[1], hold[2] = q[0, i], q[1, i], q[2, i]
                     q[3, i] = q[4, i] = q[5, i] = 0.0
                     flags |= 3
                 if k + 1 < nb:  # the next block appears at the pickup point
                     qb[0, i], qb[1, i], qb[2, i] = D[PICK_X], D[PICK_Y], D[PICK_PSI]
                     qb[3, i] = qb[4, i] = qb[5, i] = 0.0
                 else:
-                    active[i] = False
+                    st.active = False
         u, v, r = q[3, i], q[4, i], q[5, i]
-        energy[i] += dt * thruster_power(f, i, u, v, r, l[i] + D[L0])
+        st.energy += dt * thruster_power(f, i, u, v, r, l[i] + D[L0])
         key, _, _, _, dist = _goal(
             q[0, i], q[1, i], q[2, i], u, v, r, attitude[i, 0], attitude[i, 1], l[i], i, qb,
-            active, carrying, n_placed[i], slots, P, D,
+            state, st.n_placed, slots, P, D,
         )  # fmt: skip
-        progress = weights[PROGRESS] * (d_last[i] - dist) if key == key_last[i] else 0.0
-        key_last[i], d_last[i] = key, dist
+        progress = weights[PROGRESS] * (st.d_last - dist) if key == st.key_last else 0.0
+        st.key_last, st.d_last = key, dist
         effort = 0.0
         for a in range(n_thrust):
             effort += action[i, a] * action[i, a]
         radius = D[HULL_HALF0] + l[i]
         hit = False
-        for j in range(n_placed[i]):
+        for j in range(st.n_placed):
             hit = hit or _overlaps(q[0, i], q[1, i], radius, placed[i, j, 0], placed[i, j, 1],
                                    placed[i, j, 2], D)  # fmt: skip
-        if active[i] and not carrying[i]:
+        if st.active and not st.carrying:
             hit = hit or _overlaps(q[0, i], q[1, i], radius, qb[0, i], qb[1, i], qb[2, i], D)
         reach = D[POOL_HALF] - radius
         wall = abs(q[0, i]) > reach or abs(q[1, i]) > reach
-        if carrying[i]:
+        if st.carrying:
             lim = D[POOL_HALF] - math.sqrt(D[HALF_L] ** 2 + D[HALF_W] ** 2)
             wall = wall or abs(qb[0, i]) > lim or abs(qb[1, i]) > lim
         terms[i, PROGRESS] = progress
@@ -359,42 +384,43 @@ def bridge_transition(
         for k in range(7):
             total += terms[i, k]
         reward[i] = total
-        success[i] = n_placed[i] == nb
-        terminated[i] = success[i] or wall
+        st.success = st.n_placed == nb
+        terminated[i] = st.success or wall
     return flags
 
 
 @njit(cache=True, error_model="numpy")
 def bridge_observe(
-    meas, l, attitude, action, mag_col, qb, active, carrying, held, n_placed, slots, P, D,
-    obs_low, obs_high, obs,
+    meas, l, attitude, action, mag_col, qb, state, slots, P, D, obs_low, obs_high, obs
 ):  # fmt: skip
     """Observation ``obs (N, O)`` from the measured boat state ``meas (6, N)`` and the blocks'
     true states (the pool's motion capture tracks them too), the entries of ``BRIDGE_OBS``
-    clipped to ``obs_low/obs_high``, then the last action. Writes ``obs`` only."""
+    clipped to ``obs_low/obs_high``, then the last action; ``state`` is the ``BRIDGE_STATE``
+    record array (read). Writes ``obs`` only."""
     n_obs = len(obs_low)
     for i in range(meas.shape[1]):
+        st = state[i]
         x, y, psi = meas[0, i], meas[1, i], meas[2, i]
         phi, theta = attitude[i, 0], attitude[i, 1]
         _, dx, dy, e, _ = _goal(
-            x, y, psi, meas[3, i], meas[4, i], meas[5, i], phi, theta, l[i], i, qb, active,
-            carrying, n_placed[i], slots, P, D,
+            x, y, psi, meas[3, i], meas[4, i], meas[5, i], phi, theta, l[i], i, qb, state,
+            st.n_placed, slots, P, D,
         )  # fmt: skip
         c, s = math.cos(psi), math.sin(psi)
         obs[i, 0], obs[i, 1] = c * dx + s * dy, -s * dx + c * dy
         obs[i, 2], obs[i, 3] = math.sin(e), math.cos(e)
         obs[i, 4], obs[i, 5], obs[i, 6] = meas[3, i], meas[4, i], meas[5, i]
         bx = by = bu = bv = 0.0
-        if active[i]:
+        if st.active:
             bx, by = qb[0, i] - x, qb[1, i] - y
             cb, sb = math.cos(qb[2, i]), math.sin(qb[2, i])
             bu, bv = cb * qb[3, i] - sb * qb[4, i], sb * qb[3, i] + cb * qb[4, i]
         obs[i, 7], obs[i, 8] = c * bx + s * by, -s * bx + c * by
         obs[i, 9], obs[i, 10] = c * bu + s * bv, -s * bu + c * bv
         obs[i, 11], obs[i, 12] = phi, theta
-        obs[i, 13] = 1.0 if carrying[i] else 0.0
-        obs[i, 14] = 1.0 if held[i] else 0.0
-        obs[i, 15] = n_placed[i] / D[N_BLOCKS]
+        obs[i, 13] = 1.0 if st.carrying else 0.0
+        obs[i, 14] = 1.0 if st.held else 0.0
+        obs[i, 15] = st.n_placed / D[N_BLOCKS]
         obs[i, 16] = l[i]
         obs[i, 17] = 1.0 if action[i, mag_col] > 0.0 else 0.0
         for j in range(n_obs):  # documented: the observation is clipped to its bounds
