@@ -154,19 +154,29 @@ class ConstructionCore:
         self.boat_touched = np.zeros(B, dtype=np.int64)
         self._depth = np.zeros(1)
         self._contact_work = contact_scratch(B)  # made once: a resolution allocates nothing
-        self.closing0, self.pick = np.zeros(K), np.zeros(K, dtype=np.int64)
-        self.carried = np.full(K, -1, dtype=np.int64)
-        self.carrier = np.full(M, -1, dtype=np.int64)
-        self.held, self.alive = np.zeros(K, dtype=np.bool_), np.ones(K, dtype=np.bool_)
-        self.hold = np.zeros((3, K))
-        self.slot_of = np.full(M, -1, dtype=np.int64)
+        # the per-boat and per-block task state, one record each (kernels.BOAT_STATE,
+        # BLOCK_STATE), passed to the kernels as one argument each; the attributes below are
+        # views of their fields (not copies)
+        self.boat_state = np.zeros(K, dtype=mk.BOAT_STATE)
+        self.block_state = np.zeros(M, dtype=mk.BLOCK_STATE)
+        bs, ks = self.boat_state, self.block_state
+        self.closing0, self.pick = bs["closing0"], bs["pick"]
+        self.carried = bs["carried"]
+        self.carried[:] = -1
+        self.carrier = ks["carrier"]
+        self.carrier[:] = -1
+        self.held, self.alive = bs["held"], bs["alive"]
+        self.alive[:] = True
+        self.hold = bs["hold"]
+        self.slot_of = ks["slot_of"]
+        self.slot_of[:] = -1
         self.filled = np.full(M, -1, dtype=np.int64)
-        self.place_pose, self.place_err = np.zeros((M, 3)), np.zeros(M)
-        self.energy, self.d_last = np.zeros(K), np.zeros(K)
-        self.key_last = np.zeros(K, dtype=np.int64)
+        self.place_pose, self.place_err = ks["place_pose"], ks["place_err"]
+        self.energy, self.d_last = bs["energy"], bs["d_last"]
+        self.key_last = bs["key_last"]
+        self.wall_hit = bs["wall_hit"]
         self.terms = np.zeros((K, mk.N_TERMS))
         self.reward = np.zeros(K)
-        self.wall_hit = np.zeros(K, dtype=np.bool_)
         self.n_filled = 0
         self.depth_left = 0.0  # deepest penetration after the last contact resolution [m]
         self.depth_found = 0.0  # ... and before it
@@ -217,8 +227,8 @@ class ConstructionCore:
         self.n_filled = 0
         self._settle()
         mk.init_progress(
-            self.q, self.l, K, self.carried, self.carrier, self.slot_of, self.filled,
-            self.pred, self.slots, self._P, self._D, self.key_last, self.d_last,
+            self.q, self.l, K, self.boat_state, self.block_state, self.filled, self.pred,
+            self.slots, self._P, self._D,
         )  # fmt: skip
         self.observe()
 
@@ -230,9 +240,8 @@ class ConstructionCore:
         if self.boats.form.free:  # a dead boat keeps its expansion
             a[~self.alive, 4] = 4.0 * self.l[~self.alive] - 1.0
         mk.construction_forces(
-            self.q, self.l, a, self.mag_col, K, self.carried, self.held, self.alive,
-            self.carrier, self.slot_of, self._base, self._P, self._D, self.dt, self.tau,
-            self.closing0, self.pick,
+            self.q, self.l, a, self.mag_col, K, self.boat_state, self.block_state, self._base,
+            self._P, self._D, self.dt, self.tau,
         )  # fmt: skip
         bb = self.boats
         if decode_actions(a, bb.f_pos, bb.f_neg, self._exp_col, self.mag_col, self.action,
@@ -253,18 +262,16 @@ class ConstructionCore:
         tick(self.t, self.steps, self.dt)
         self._settle()
         self.n_filled = mk.construction_transition(
-            self.q, self.l, self.f, self.action, self.mag_col, K, self.closing0, self.pick,
-            self.touched, self.carried, self.carrier, self.held, self.hold, self.alive,
-            self.slot_of, self.filled, self.pred, self.place_pose, self.place_err, self.slots,
-            self.coef, self._base, self._delta, self._P, self._D, self._w, self.dt,
-            self.energy, self.d_last, self.key_last, self.terms, self.reward, self.wall_hit,
+            self.q, self.l, self.f, self.action, self.mag_col, K, self.touched, self.boat_state,
+            self.block_state, self.filled, self.pred, self.slots, self.coef, self._base,
+            self._delta, self._P, self._D, self._w, self.dt, self.terms, self.reward,
         )  # fmt: skip
         self.observe()
 
     def _settle(self) -> None:
         mk.settle(
-            self.q, self.l, self.K, self.carried, self.held, self.hold, self.slot_of,
-            self.place_pose, self.coef, self._P, self._D, self.owner, self.inv,
+            self.q, self.l, self.K, self.boat_state, self.block_state, self.coef, self._P,
+            self._D, self.owner, self.inv,
         )  # fmt: skip
         self.depth_left = resolve_contacts(
             self.q, self.radius, self.half, self.owner, self.inv, self._cp, self.K, self.touched,
@@ -274,8 +281,8 @@ class ConstructionCore:
 
     def observe(self) -> None:
         mk.construction_observe(
-            self.q, self.l, self.action, self.mag_col, self.K, self.carried, self.carrier,
-            self.held, self.slot_of, self.filled, self.pred, self.slots, self._P, self._D,
+            self.q, self.l, self.action, self.mag_col, self.K, self.boat_state,
+            self.block_state, self.filled, self.pred, self.slots, self._P, self._D,
             self.obs_low, self.obs_high, self.n_near_boats, self.n_near_blocks, self.obs,
         )  # fmt: skip
 

@@ -57,6 +57,8 @@ from ..tasks.pickup import (
 )
 
 __all__ = [
+    "BLOCK_STATE",
+    "BOAT_STATE",
     "N_TERMS",
     "TERMS",
     "TERM_COLLISION",
@@ -82,6 +84,41 @@ N_TERMS = len(TERMS)
 #: ``tasks.bridge.PROGRESS`` ...).
 (TERM_PLACEMENT, TERM_PLACEMENT_ERROR, TERM_PROGRESS, TERM_PICKUP, TERM_EFFORT, TERM_COLLISION,
  TERM_WALL) = range(N_TERMS)  # fmt: skip
+#: Per-boat task state, one record per boat (``np.zeros(K, dtype=BOAT_STATE)``; the core reads
+#: its fields as views): ``carried`` the block's index on its magnet (-1: none); ``held`` docked
+#: to a placed block; ``alive`` still in the episode; ``wall_hit`` touched the wall this step;
+#: ``pick`` the free block whose face it is working on (-1: none) and ``closing0`` its closing
+#: speed on it at the step's start [m/s] (``construction_forces``); ``key_last, d_last`` the
+#: progress term's last target and distance [m]; ``energy`` the thrusters' work [J]; ``hold
+#: (3,)`` where a docked boat is kept ``[x, y, psi]`` [m, m, rad].
+BOAT_STATE = np.dtype(
+    [
+        ("held", np.bool_),
+        ("alive", np.bool_),
+        ("wall_hit", np.bool_),
+        ("carried", np.int64),
+        ("pick", np.int64),
+        ("key_last", np.int64),
+        ("closing0", np.float64),
+        ("d_last", np.float64),
+        ("energy", np.float64),
+        ("hold", np.float64, (3,)),
+    ],
+    align=True,
+)
+#: Per-block task state, one record per block (``np.zeros(M, dtype=BLOCK_STATE)``):
+#: ``carrier`` the boat carrying it (-1: none); ``slot_of`` its slot once placed (-1: not);
+#: ``place_err`` its distance from the slot [m]; ``place_pose (3,)`` where it is fixed ``[x, y,
+#: psi]`` [m, m, rad].
+BLOCK_STATE = np.dtype(
+    [
+        ("carrier", np.int64),
+        ("slot_of", np.int64),
+        ("place_err", np.float64),
+        ("place_pose", np.float64, (3,)),
+    ],
+    align=True,
+)
 _N_BOAT_FEATURES = 8  # present, dx, dy, sin dpsi, cos dpsi, du, dv, l
 _N_BLOCK_FEATURES = 7  # present, dx, dy, sin dpsi, cos dpsi, carried, placed
 
@@ -165,9 +202,12 @@ def _target(q, i, K, M, l, carried, carrier, slot_of, faces, fillable, n_fillabl
 
 
 @njit(cache=True, error_model="numpy")
-def init_progress(q, l, K, carried, carrier, slot_of, filled, pred, slots, P, D, key, dist):
-    """The progress term's potential at a reset: writes each boat's target ``key (K,)`` and
-    its distance to it ``dist (K,)`` [m]."""
+def init_progress(q, l, K, boats, blocks, filled, pred, slots, P, D):
+    """The progress term's potential at a reset: writes each boat's target and its distance to
+    it [m] (``boats``' fields ``key_last, d_last``; ``boats (K,)`` a ``BOAT_STATE`` and
+    ``blocks (M,)`` a ``BLOCK_STATE`` record array)."""
+    carried, key, dist = boats.carried, boats.key_last, boats.d_last
+    carrier, slot_of = blocks.carrier, blocks.slot_of
     M = q.shape[1] - K
     faces, fillable = np.empty((2, M)), np.empty(M, dtype=np.int64)
     _free_faces(q, K, carrier, slot_of, D, faces)
@@ -179,16 +219,17 @@ def init_progress(q, l, K, carried, carrier, slot_of, filled, pred, slots, P, D,
 
 
 @njit(cache=True, error_model="numpy")
-def construction_forces(
-    q, l, action, mag_col, K, carried, held, alive, carrier, slot_of, base, P, D, dt, tau,
-    closing0, pick,
-):  # fmt: skip
+def construction_forces(q, l, action, mag_col, K, boats, blocks, base, P, D, dt, tau):
     """Body-frame forces ``tau (3, K + M)`` over the coming step, from the state before it (as
     ``tasks.bridge.bridge_forces``): the magnet's pull between a boat's interface and the face
     of the free block nearest it (``pick (K,)``, -1 if none), capped at ``2 mu d / dt^2``; a
     carried block's quadratic drag on its boat. ``closing0 (K,)``: the interface's closing speed
-    on that face before the step. Writes ``tau``, ``closing0`` and ``pick``; returns the number
-    of bodies with a force."""
+    on that face before the step. ``boats (K,)``: a ``BOAT_STATE``, ``blocks (M,)`` a
+    ``BLOCK_STATE`` record array. Writes ``tau`` and ``boats``' fields ``closing0`` and
+    ``pick``; returns the number of bodies with a force."""
+    carried, held, alive = boats.carried, boats.held, boats.alive
+    closing0, pick = boats.closing0, boats.pick
+    carrier, slot_of = blocks.carrier, blocks.slot_of
     M = q.shape[1] - K
     tau[:, :] = 0.0
     forced = 0
@@ -234,18 +275,21 @@ def construction_forces(
 
 
 @njit(cache=True, error_model="numpy")
-def settle(q, l, K, carried, held, hold, slot_of, place_pose, coef, P, D, owner, inv):
+def settle(q, l, K, boats, blocks, coef, P, D, owner, inv):
     """After the physics step: fixed bodies back at their poses (a placed block, a boat docked
     to one), carried blocks rigid with their boats; the contact solver's ``owner (K + M,)`` and
-    inverse masses ``inv (3, K + M)`` (0 for a fixed body). Writes ``q`` (those bodies),
-    ``owner`` and ``inv``."""
+    inverse masses ``inv (3, K + M)`` (0 for a fixed body). Reads ``boats (K,)`` (a
+    ``BOAT_STATE``) and ``blocks (M,)`` (a ``BLOCK_STATE`` record array). Writes ``q`` (those
+    bodies), ``owner`` and ``inv``."""
+    carried, held, hold = boats.carried, boats.held, boats.hold
+    slot_of, place_pose = blocks.slot_of, blocks.place_pose
     B = q.shape[1]
     for b in range(B):
         owner[b] = b
         fixed = False
         if b < K:
             if held[b]:
-                q[0, b], q[1, b], q[2, b] = hold[0, b], hold[1, b], hold[2, b]
+                q[0, b], q[1, b], q[2, b] = hold[b, 0], hold[b, 1], hold[b, 2]
                 q[3, b] = q[4, b] = q[5, b] = 0.0
                 fixed = True
             lb = l[b]
@@ -267,17 +311,22 @@ def settle(q, l, K, carried, held, hold, slot_of, place_pose, coef, P, D, owner,
 
 @njit(cache=True, error_model="numpy")
 def construction_transition(
-    q, l, f, action, mag_col, K, closing0, pick, touched, carried, carrier, held, hold, alive,
-    slot_of, filled, pred, place_pose, place_err, slots, coef, base, delta, P, D, weights,
-    dt, energy, d_last, key_last, terms, reward, wall_hit,
+    q, l, f, action, mag_col, K, touched, boats, blocks, filled, pred, slots, coef, base, delta,
+    P, D, weights, dt, terms, reward,
 ):  # fmt: skip
     """Release, capture, attachment, energy, reward terms ``terms (K, N_TERMS)`` and
     ``reward (K,)``, and ``wall_hit (K,)``, after the step and the contacts. The magnet command
     of the step captures or lets go at its end (``tasks.bridge.bridge_transition``'s rules).
-    Writes ``q`` (a capture, a walled or placed block, a boat docked to it), ``carried,
-    carrier, held, hold, slot_of, filled, place_pose, place_err``, ``coef`` (a block taken or
-    let go), ``energy`` [J], ``d_last, key_last``, ``terms`` (indexed by ``TERM_PLACEMENT``
-    ...), ``reward`` and ``wall_hit``; returns the number of filled slots."""
+    Writes ``q`` (a capture, a walled or placed block, a boat docked to it); ``boats (K,)`` (a
+    ``BOAT_STATE`` record array; its fields ``carried, held, hold, energy`` [J], ``d_last,
+    key_last, wall_hit``); ``blocks (M,)`` (a ``BLOCK_STATE``; its fields ``carrier, slot_of,
+    place_pose, place_err``); ``filled``, ``coef`` (a block taken or let go), ``terms``
+    (indexed by ``TERM_PLACEMENT`` ...) and ``reward``; returns the number of filled slots."""
+    carried, held, hold, alive = boats.carried, boats.held, boats.hold, boats.alive
+    closing0, pick, wall_hit = boats.closing0, boats.pick, boats.wall_hit
+    energy, d_last, key_last = boats.energy, boats.d_last, boats.key_last
+    carrier, slot_of = blocks.carrier, blocks.slot_of
+    place_pose, place_err = blocks.place_pose, blocks.place_err
     M = q.shape[1] - K
     for i in range(K):
         terms[i, :] = 0.0
@@ -334,7 +383,7 @@ def construction_transition(
         if i >= 0:  # the boat stays docked to the block, now part of the structure
             carrier[j], carried[i], held[i] = -1, -1, True
             set_carry_coefficients(coef, base, delta, i, False)
-            hold[0, i], hold[1, i], hold[2, i] = q[0, i], q[1, i], q[2, i]
+            hold[i, 0], hold[i, 1], hold[i, 2] = q[0, i], q[1, i], q[2, i]
             q[3, i] = q[4, i] = q[5, i] = 0.0
             if terms[i, TERM_PICKUP] < 0.0:  # let go into its slot: no drop
                 terms[i, TERM_PICKUP] = 0.0
@@ -375,13 +424,16 @@ def construction_transition(
 
 @njit(cache=True, error_model="numpy")
 def construction_observe(
-    q, l, action, mag_col, K, carried, carrier, held, slot_of, filled, pred, slots, P, D,
-    obs_low, obs_high, n_boats_obs, n_blocks_obs, obs,
+    q, l, action, mag_col, K, boats, blocks, filled, pred, slots, P, D, obs_low, obs_high,
+    n_boats_obs, n_blocks_obs, obs,
 ):  # fmt: skip
     """Observation ``obs (K, O)``: ``tasks.bridge``'s 18 entries (the target, velocities, the
     target block, flags), the last action, then the nearest ``n_boats_obs`` other boats and
     ``n_blocks_obs`` blocks (``_N_BOAT_FEATURES`` / ``_N_BLOCK_FEATURES`` each, zero-padded,
-    entry 0 says present). All clipped to ``obs_low/obs_high``. Writes ``obs`` only."""
+    entry 0 says present). All clipped to ``obs_low/obs_high``. Reads ``boats (K,)`` (a
+    ``BOAT_STATE``) and ``blocks (M,)`` (a ``BLOCK_STATE`` record array). Writes ``obs`` only."""
+    carried, held = boats.carried, boats.held
+    carrier, slot_of = blocks.carrier, blocks.slot_of
     M = q.shape[1] - K
     n_act = action.shape[1]
     B = q.shape[1]
