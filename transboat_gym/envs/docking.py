@@ -80,12 +80,15 @@ class DockingCore(BoatBatch):
         self.terms = np.zeros((n, len(task.DOCKING_TERMS)))
         self.reward = np.zeros(n)
         self.terminated = np.zeros(n, dtype=np.bool_)
-        self.phase = np.zeros(n, dtype=np.int64)
-        self.docked = np.zeros(n, dtype=np.bool_)
-        self.retries = np.zeros(n, dtype=np.int64)
-        self.touching = np.zeros(n, dtype=np.bool_)
-        self.hold = np.zeros((3, n))
-        self.potential = np.zeros((2, n))
+        # the per-env task state, one record per env (tasks.docking.DOCKING_STATE), passed to
+        # the kernels as one argument; the attributes below are views of its fields (not copies)
+        self.state = np.zeros(n, dtype=task.DOCKING_STATE)
+        self.phase = self.state["phase"]
+        self.docked = self.state["docked"]
+        self.retries = self.state["retries"]
+        self.touching = self.state["touching"]
+        self.hold = self.state["hold"]  # (N, 3)
+        self.potential = self.state["potential"]  # (N, 2)
         self.geom = np.zeros((n, 6))
         self.r0 = np.zeros((n, 3))
         self._tau = np.zeros((3, n))
@@ -127,9 +130,8 @@ class DockingCore(BoatBatch):
             self.r0[idx] = q0[:, :3]
         self.reset_boats(idx, rngs, drawn if q0 is None else q0, l0)
         task.docking_reset(
-            idx, self.q, self.l, self._P, self.phase, self.docked, self.retries, self.touching,
-            self.potential, self.terms, self.reward, self.terminated,
-        )  # fmt: skip
+            idx, self.q, self.l, self._P, self.state, self.terms, self.reward, self.terminated
+        )
         self._observe()
 
     def step(
@@ -144,8 +146,8 @@ class DockingCore(BoatBatch):
         self.apply(a, rngs, skip, self._tau if pulled else None)
         task.docking_transition(  # a capture, bounce or hold moves q in place: the owner's
             self.q, self.l, self.attitude, self.action, self._closing0, 4, self.mag_col, self._P,
-            self._w, POOL_HALF_SIZE_M, _HULL_HALF0, self.phase, self.docked, self.retries,
-            self.touching, self.hold, self.potential, self.terms, self.reward, self.terminated,
+            self._w, POOL_HALF_SIZE_M, _HULL_HALF0, self.state, self.terms, self.reward,
+            self.terminated,
         )  # fmt: skip
         self._observe()
 
@@ -163,9 +165,8 @@ class DockingCore(BoatBatch):
         self.place(idx, q[None], None if attitude is None else np.reshape(attitude, (1, 2)))
         keep = self.phase[i], self.docked[i], self.retries[i]
         task.docking_reset(
-            idx, self.q, self.l, self._P, self.phase, self.docked, self.retries, self.touching,
-            self.potential, self.terms, self.reward, self.terminated,
-        )  # fmt: skip
+            idx, self.q, self.l, self._P, self.state, self.terms, self.reward, self.terminated
+        )
         self.phase[i], self.docked[i], self.retries[i] = keep
         self._observe()
 

@@ -52,6 +52,7 @@ __all__ = [
     "ALIGNMENT",
     "BOUNCE",
     "DOCKING_OBS",
+    "DOCKING_STATE",
     "DOCKING_TERMS",
     "EFFORT",
     "PROGRESS",
@@ -88,6 +89,24 @@ OBS_HIGH = np.array(
 )
 OBS_LOW = -OBS_HIGH.copy()
 OBS_LOW[12:] = 0.0
+
+#: Per-env task state, one record per env (``np.zeros(N, dtype=DOCKING_STATE)``; the env core
+#: holds one such array and reads its fields as views, ``state["docked"]``): ``docked`` the
+#: damper captured the boat; ``touching`` the hull touches the dock; ``phase`` 0 to R1, 1 to
+#: R2, 2 docked; ``retries`` contacts begun; ``hold (3,)`` the docked pose ``[x, y, psi]`` [m,
+#: m, rad]; ``potential (2,)`` the reward's last distance to go [m] and ``1 - cos`` of the yaw
+#: error.
+DOCKING_STATE = np.dtype(
+    [
+        ("docked", np.bool_),
+        ("touching", np.bool_),
+        ("phase", np.int64),
+        ("retries", np.int64),
+        ("hold", np.float64, (3,)),
+        ("potential", np.float64, (2,)),
+    ],
+    align=True,
+)
 
 # Layout of the packed parameter array the kernels take (DockingParams.pack).
 (DOCK_X, DOCK_Y, DOCK_PSI, NX, NY, ARM0, HEIGHT, TIP0, PREP, CAP_GAP, CAP_LAT, COS_CAP_YAW,
@@ -355,10 +374,13 @@ def _potential(x, y, c, s, l, phase, P):
 
 
 @njit(cache=True, error_model="numpy")
-def docking_reset(idx, q, l, P, phase, docked, retries, touching, potential, terms, reward, term):
+def docking_reset(idx, q, l, P, state, terms, reward, term):
     """Task state of the envs ``idx`` after their boats were put at their start: phase 0,
     nothing docked or touching, the progress potentials of ``q``. Writes, in the rows of
-    ``idx``: ``phase, docked, retries, touching, potential (2, N), terms, reward, term``."""
+    ``idx``: ``state`` (a ``DOCKING_STATE`` record array; its fields ``phase, docked, retries,
+    touching, potential``), ``terms, reward, term``."""
+    phase, docked, retries = state.phase, state.docked, state.retries
+    touching, potential = state.touching, state.potential
     for i in idx:
         phase[i] = 0
         retries[i] = 0
@@ -366,7 +388,7 @@ def docking_reset(idx, q, l, P, phase, docked, retries, touching, potential, ter
         reward[i] = 0.0
         terms[i, :] = 0.0
         c, s = math.cos(q[2, i]), math.sin(q[2, i])
-        potential[0, i], potential[1, i] = _potential(q[0, i], q[1, i], c, s, l[i], 0, P)
+        potential[i, 0], potential[i, 1] = _potential(q[0, i], q[1, i], c, s, l[i], 0, P)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -401,24 +423,27 @@ def _bounce(q, i, c, s, l, hy, P):
 @njit(cache=True, error_model="numpy")
 def docking_transition(
     q, l, attitude, action, closing0, n_thrust, mag_col, P, weights, pool_half, hull_half0,
-    phase, docked, retries, touching, hold, potential, terms, reward, terminated,
+    state, terms, reward, terminated,
 ):  # fmt: skip
     """Capture, contact, hold, phase, reward terms and termination of ``N`` envs after a step.
 
     ``q (6, N)`` true state, modified in place where a boat is captured (its faces pulled
     together, at rest), bounces off the dock, or is held docked; ``closing0 (N,)`` the closing
-    speed before the step (from :func:`magnet_wrench`); ``hold (3, N)`` the docked poses.
+    speed before the step (from :func:`magnet_wrench`); ``state (N,)`` a ``DOCKING_STATE``
+    record array (its ``hold`` the docked poses).
     Capture needs the envelope at the end of the step and a slow approach at its start (the
     magnet's own snap over the last centimetres is what the damper is built to take).
-    Writes ``q``, ``phase, docked, retries, touching, hold, potential``, ``terms (N, 7)``
-    (indexed by ``PROGRESS`` ...), ``reward`` and ``terminated``; returns the number of boats
-    whose state was changed here.
+    Writes ``q``, ``state``'s fields ``phase, docked, retries, touching, hold, potential``,
+    ``terms (N, 7)`` (indexed by ``PROGRESS`` ...), ``reward`` and ``terminated``; returns the
+    number of boats whose state was changed here.
     """
+    phase, docked, retries = state.phase, state.docked, state.retries
+    touching, hold, potential = state.touching, state.hold, state.potential
     changed = 0
     for i in range(q.shape[1]):
         terms[i, :] = 0.0
         if docked[i]:  # a rigid hold: thrusters (< 40 N) and pool waves stay far below it
-            q[0, i], q[1, i], q[2, i] = hold[0, i], hold[1, i], hold[2, i]
+            q[0, i], q[1, i], q[2, i] = hold[i, 0], hold[i, 1], hold[i, 2]
             q[3, i] = q[4, i] = q[5, i] = 0.0
             reward[i], terminated[i] = 0.0, True
             changed += 1
@@ -434,7 +459,7 @@ def docking_transition(
             q[0, i] -= gap * P[NX]
             q[1, i] -= gap * P[NY]
             q[3, i] = q[4, i] = q[5, i] = 0.0
-            hold[0, i], hold[1, i], hold[2, i] = q[0, i], q[1, i], q[2, i]
+            hold[i, 0], hold[i, 1], hold[i, 2] = q[0, i], q[1, i], q[2, i]
             docked[i], phase[i] = True, 2
             changed += 1
         else:
@@ -455,14 +480,14 @@ def docking_transition(
             effort += action[i, a] * action[i, a]
         reach = pool_half - (hull_half0 + l[i])
         wall = abs(q[0, i]) > reach or abs(q[1, i]) > reach
-        terms[i, PROGRESS] = weights[PROGRESS] * (potential[0, i] - d)
-        terms[i, ALIGNMENT] = weights[ALIGNMENT] * (potential[1, i] - mis)
+        terms[i, PROGRESS] = weights[PROGRESS] * (potential[i, 0] - d)
+        terms[i, ALIGNMENT] = weights[ALIGNMENT] * (potential[i, 1] - mis)
         terms[i, EFFORT] = -weights[EFFORT] * effort / n_thrust
         terms[i, TIME] = -weights[TIME]
         terms[i, BOUNCE] = -weights[BOUNCE] if new_contact else 0.0
         terms[i, WALL] = -weights[WALL] if wall else 0.0
         terms[i, SUCCESS] = weights[SUCCESS] if captured else 0.0
-        potential[0, i], potential[1, i] = d, mis
+        potential[i, 0], potential[i, 1] = d, mis
         total = 0.0
         for k in range(7):
             total += terms[i, k]
