@@ -2,9 +2,12 @@
 the same floats or a structured array, and separate arrays against a NamedTuple of them.
 
 The task kernels (``tasks/{tracking,docking,bridge}.py``, ``multiagent/kernels.py``) take their
-constants as packed float arrays with named indices (``tasks.bridge_design.PICK_X`` ...) and their
-per-env state as separate arrays, because a NamedTuple is unboxed field by field on every call:
-a few microseconds against a single env's step of ~8 us (``bench_envs.py``).
+constants as packed float arrays with named indices (``tasks.bridge_design.PICK_X`` ...) and the
+bridge, docking and construction kernels their per-env task state as one structured (record)
+array (``tasks.bridge.BRIDGE_STATE``, ``tasks.docking.DOCKING_STATE``,
+``multiagent.kernels.BOAT_STATE`` / ``BLOCK_STATE``), because a NamedTuple is unboxed field by
+field on every call: a few microseconds against a single env's step of ~8 us
+(``bench_envs.py``), where a structured array costs about what a plain one does.
 
 Run: ``python benchmarks/bench_kernel_args.py [--calls N] [--repeats K]``. Figures are best-of-K.
 """
