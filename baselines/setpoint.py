@@ -131,14 +131,9 @@ class SetpointDriver(BatchController):
                 spec, _ = controller_spec(env, self.task, name)
             except ValueError as exc:
                 raise ValueError(f"{name} plans the {self.task_name} task: {exc}") from None
-        self.spec = spec
-        self.params = spec.params
+        self.adopt(spec)
         self.dt = float(spec.dt)
         self.free = bool(spec.form.free)
-        self.f_pos = np.array(spec.f_pos, dtype=np.float64)
-        self.f_neg = np.array(spec.f_neg, dtype=np.float64)
-        self.n_act = spec.n_act
-        self.n_obs = spec.n_obs
         self.L0 = float(spec.lever_arm0_m)
         self.cruise = float(options.get("cruise_speed_mps", 0.3))
         self.approach = float(options.get("approach_speed_mps", 0.05))
