@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from transboat_gym.validation import read_text_file
+
 __all__ = [
     "ZOO_KEYS",
     "TrainConfig",
@@ -213,14 +215,20 @@ def load_config(
     path = Path(path) if path is not None else config_path(algo)
     if not path.is_file():
         raise FileNotFoundError(f"no hyperparameter file {path}")
+    text = read_text_file(path, "hyperparameter file", "a YAML file of hyperparameters")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ValueError(f"{path}: malformed YAML ({exc})") from None
     if not isinstance(data, dict):
         raise ValueError(f"{path}: expected a mapping of env ids to hyperparameters")
     if env_id not in data:
         raise ValueError(f"{path} has no entry for {env_id!r}; entries: {sorted(data)}")
+    if not isinstance(data[env_id] or {}, dict):
+        raise ValueError(
+            f"{path} [{env_id}]: expected a mapping of hyperparameters, "
+            f"got {type(data[env_id]).__name__}"
+        )
     entry = dict(data[env_id] or {})
     entry.update(overrides or {})
 

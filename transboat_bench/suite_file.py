@@ -16,6 +16,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from transboat_gym.envs.options import parse_form
+from transboat_gym.validation import read_text_file
 
 from . import tasks
 from .suites import BUILTIN_SUITES, ENV_IDS, SEAS, Suite, SuiteTask, resolve_agents
@@ -142,11 +143,11 @@ def load(path: str) -> Suite:
         import yaml
     except ImportError:
         raise ValueError('YAML suites need PyYAML: pip install "transboat-gym[bench]"') from None
-    if not os.path.isfile(path):
+    if not os.path.exists(path):
         raise ValueError(f"suite file {path!r} does not exist")
+    text = read_text_file(path, f"suite file {path!r}", "a YAML suite file")
     try:
-        with open(path, encoding="utf-8") as fh:
-            raw = yaml.safe_load(fh)
+        raw = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ValueError(f"suite file {path!r} is not valid YAML: {exc}") from None
     where = f"suite file {path!r}"

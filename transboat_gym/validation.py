@@ -27,9 +27,12 @@ __all__ = [
     "check_last_axis",
     "check_positive",
     "check_positive_int",
+    "decode_text",
     "is_positive_int",
     "load_json_file",
     "parse_enum",
+    "read_file_bytes",
+    "read_text_file",
     "reject_unknown",
 ]
 
@@ -135,13 +138,55 @@ def load_json_file(path: str | os.PathLike[str], what: str, build: Callable[[Any
     """Read a JSON file and ``build`` an object from it; every failure is a ``ValueError`` that
     names the file: missing, not JSON, or rejected by ``build`` (its message prefixed)."""
     path = Path(path)
+    text = read_text_file(path, what, "a JSON file")
     try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"{what} {path} does not exist") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
         raise ValueError(f"{what} {path} is not valid JSON: {exc}") from None
     try:
         return build(data)
     except ValueError as exc:
         raise ValueError(f"{what} {path}: {exc}") from None
+
+
+def read_file_bytes(path: str | os.PathLike[str], what: str, expected: str) -> bytes:
+    """The bytes of the user's file ``path``; a missing file, a directory or an unreadable one
+    is a ``ValueError`` naming ``what``, the path and ``expected`` (``"a JSON file"``)."""
+    path = Path(path)
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise ValueError(f"{what} {path} does not exist; expected {expected}") from None
+    except IsADirectoryError:
+        raise ValueError(f"{what} {path} is a directory; expected {expected}") from None
+    except OSError as exc:
+        raise ValueError(
+            f"{what} {path} cannot be read ({exc.strerror or exc}); expected {expected}"
+        ) from None
+
+
+def decode_text(
+    data: bytes, path: str | os.PathLike[str], what: str, expected: str, first_line: int = 1
+) -> str:
+    """``data`` (the content of ``path`` from line ``first_line`` on) as UTF-8 text, a leading
+    byte-order mark dropped (spreadsheet tools and Windows editors write one); bytes that are
+    not UTF-8 are a ``ValueError`` naming the file, the line, column and offset of the first
+    bad byte, and ``expected``."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        at = exc.start
+        line = first_line + data.count(b"\n", 0, at)
+        column = at - (data.rfind(b"\n", 0, at) + 1) + 1
+        raise ValueError(
+            f"{what} {path} is not UTF-8 text (byte 0x{data[at]:02x} at line {line}, "
+            f"column {column}, byte offset {at}); expected {expected}"
+        ) from None
+    return text.removeprefix("\ufeff")
+
+
+def read_text_file(path: str | os.PathLike[str], what: str, expected: str) -> str:
+    """The text of the user's file ``path`` (UTF-8, a leading byte-order mark dropped); every
+    failure is a ``ValueError`` naming ``what``, the file and ``expected``: missing, a
+    directory, unreadable (:func:`read_file_bytes`) or not UTF-8 (:func:`decode_text`)."""
+    return decode_text(read_file_bytes(path, what, expected), path, what, expected)
