@@ -15,6 +15,7 @@ Exit status 0, or 2 with a message naming the file, column or row on bad input.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,7 +26,7 @@ from .logs import decimate, read_log
 from .models import ModelStructure
 from .results import document, plain, points_table, polynomial_table, residual_table, write_json
 
-__all__ = ["collect_logs", "main"]
+__all__ = ["check_outputs", "collect_logs", "main"]
 
 _SUFFIXES = (".csv", ".parquet", ".pq", ".jsonl")
 
@@ -71,6 +72,33 @@ def collect_logs(
         key = round(float(ls[0]), 6)
         by_l.setdefault(key, {})[str(f)] = decimate(log, rate_hz)
     return by_l
+
+
+def _writable_folder(folder: Path, option: str, target: Path) -> None:
+    """Refuse ``folder`` (to hold ``target``, ``option``'s value) where it could not be made:
+    the nearest part of it that exists must be a folder this user can write into."""
+    for part in (folder, *folder.parents):
+        if part.exists():
+            if not part.is_dir():
+                raise ValueError(f"{option} {target}: {part} is a file, not a folder")
+            if not os.access(part, os.W_OK | os.X_OK):
+                raise ValueError(f"{option} {target}: the folder {part} is not writable")
+            return
+
+
+def check_outputs(out: Path, plots: Path | None = None) -> None:
+    """Refuse an ``--out`` (the parameter file) or ``--plots`` (a folder) that could not be
+    written, before the fit spends its minutes; missing folders are created later."""
+    if out.is_dir():
+        raise ValueError(
+            f"--out {out} is a directory; expected the path of the parameter file to write "
+            f"(e.g. {out / 'params.json'})"
+        )
+    _writable_folder(out.parent, "--out", out)
+    if plots is not None:
+        if plots.exists() and not plots.is_dir():
+            raise ValueError(f"--plots {plots} is a file; expected a folder for the figures")
+        _writable_folder(plots, "--plots", plots)
 
 
 def _print_table(title: str, header: list[str], rows: list[list[str]]) -> None:
@@ -123,6 +151,7 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
+        check_outputs(args.out, args.plots)
         logs = collect_logs(args.logs, args.commands, args.expansion, args.rate_hz)
         kwargs: dict[str, Any] = {"fit_initial_velocity": args.fit_initial_velocity}
         if args.model == "rich":

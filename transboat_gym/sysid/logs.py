@@ -24,15 +24,19 @@ the row.
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
-from collections.abc import Mapping, Sequence
+import warnings
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..files import atomic_write
+from ..validation import decode_text, read_file_bytes, read_text_file
 from .manoeuvres import COLUMNS, estimate_velocities
 from .motive import read_motive_csv
 
@@ -121,30 +125,33 @@ def _complete(cols: dict[str, np.ndarray], name: str) -> dict[str, np.ndarray]:
 
 
 def _read_table_csv(path: Path) -> dict[str, np.ndarray]:
-    with open(path, encoding="utf-8") as fh:
-        header = fh.readline().strip().split(",")
-        names = [h.strip() for h in header]
-        dup = sorted({h for h in names if names.count(h) > 1})
-        if dup:
-            raise ValueError(f"log {path}: column(s) {', '.join(dup)} appear twice in the header")
-        rows: list[list[float]] = []
-        for i, line in enumerate(fh, start=2):
-            if not line.strip():
-                continue
-            cells = line.rstrip("\r\n").split(",")
-            if len(cells) != len(names):
-                raise ValueError(
-                    f"log {path}: line {i} (row {len(rows)}) has {len(cells)} values, "
-                    f"the header {len(names)}"
-                )
-            try:
-                rows.append([float(c) if c.strip() else np.nan for c in cells])
-            except ValueError:
-                bad = next(j for j, c in enumerate(cells) if not _is_float(c))
-                raise ValueError(
-                    f"log {path}: column {names[bad]} is not numeric ({cells[bad]!r}) "
-                    f"at row {len(rows)} (line {i})"
-                ) from None
+    text = read_text_file(path, "log", "a CSV table of the columns " + ", ".join(COLUMNS))
+    reader = csv.reader(io.StringIO(text, newline=""))
+    header = next(reader, None)
+    if header is None:
+        raise ValueError(f"log {path} is empty; expected a header line naming the columns")
+    names = [h.strip() for h in header]
+    dup = sorted({h for h in names if names.count(h) > 1})
+    if dup:
+        raise ValueError(f"log {path}: column(s) {', '.join(dup)} appear twice in the header")
+    rows: list[list[float]] = []
+    for cells in reader:
+        i = reader.line_num
+        if not "".join(cells).strip():
+            continue
+        if len(cells) != len(names):
+            raise ValueError(
+                f"log {path}: line {i} (row {len(rows)}) has {len(cells)} values, "
+                f"the header {len(names)}"
+            )
+        try:
+            rows.append([float(c) if c.strip() else np.nan for c in cells])
+        except ValueError:
+            bad = next(j for j, c in enumerate(cells) if not _is_float(c))
+            raise ValueError(
+                f"log {path}: column {names[bad]} is not numeric ({cells[bad]!r}) "
+                f"at row {len(rows)} (line {i})"
+            ) from None
     data = np.asarray(rows, dtype=np.float64).reshape(len(rows), len(names))
     return {n: data[:, j] for j, n in enumerate(names) if n in COLUMNS}
 
@@ -178,36 +185,69 @@ def _read_parquet(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
+def _hardware_lines(path: Path) -> Iterator[tuple[int, dict[str, Any]]]:
+    """``(line number, object)`` of each non-blank line of a hardware log.
+
+    The writer ends every line with a newline in the same ``os.write``, so a last line without
+    one that is not a JSON object is a write a crash cut short: skipped with a warning naming
+    the file and line (``docs/hardware-protocol.md``). Any other bad line, a finished last
+    line too, is corruption: a ``ValueError`` naming the file and line.
+    """
+    expected = "JSON lines of the hardware backend's log"
+    data = read_file_bytes(path, "log", expected)
+    body, newline, tail = data.rpartition(b"\n")
+    lines = decode_text(body + newline, path, "log", expected).split("\n")[:-1]
+    for i, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            obj = json.loads(line)
+        except json.JSONDecodeError as e:
+            raise ValueError(f"log {path}: line {i} is not JSON ({e.msg})") from None
+        if not isinstance(obj, dict):
+            raise ValueError(f"log {path}: line {i} is not a JSON object")
+        yield i, obj
+    if tail.strip():
+        last = _finished_object(tail if lines else tail.removeprefix(b"\xef\xbb\xbf"))
+        if last is None:
+            warnings.warn(
+                f"log {path}: line {len(lines) + 1} is torn (the last line, without its "
+                "newline, is not a JSON object: a crash cut the write short); skipped, the "
+                "lines before it stand",
+                stacklevel=3,
+            )
+        else:
+            yield len(lines) + 1, last
+
+
+def _finished_object(raw: bytes) -> dict[str, Any] | None:
+    """The JSON object ``raw`` holds, or ``None`` if it holds none (a torn write)."""
+    try:
+        obj = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    return obj if isinstance(obj, dict) else None
+
+
 def _read_hardware(path: Path) -> dict[str, np.ndarray]:
     rows: list[dict[str, Any]] = []
-    with open(path, encoding="utf-8") as fh:
-        for i, line in enumerate(fh, start=1):
-            if not line.strip():
-                continue
-            try:
-                obj = json.loads(line)
-            except json.JSONDecodeError as e:
-                raise ValueError(f"log {path}: line {i} is not JSON ({e.msg})") from None
-            if not isinstance(obj, dict):
-                raise ValueError(f"log {path}: line {i} is not a JSON object")
-            if "format" in obj:
-                if obj["format"] != HARDWARE_FORMAT or obj.get("version") not in (
-                    _HARDWARE_VERSIONS
-                ):
-                    raise ValueError(
-                        f"log {path}: line {i}: unsupported header {obj.get('format')!r} "
-                        f"version {obj.get('version')!r} (expected {HARDWARE_FORMAT!r} "
-                        f"version {_HARDWARE_VERSIONS[-1]})"
-                    )
-                continue
-            if "f" in obj:
-                f = obj.pop("f")
-                if not (isinstance(f, Sequence) and len(f) == 4):
-                    raise ValueError(
-                        f"log {path}: line {i} (row {len(rows)}): f must list 4 forces, got {f!r}"
-                    )
-                obj.update({f"f{j + 1}": f[j] for j in range(4)})
-            rows.append(obj)
+    for i, obj in _hardware_lines(path):
+        if "format" in obj:
+            if obj["format"] != HARDWARE_FORMAT or obj.get("version") not in (_HARDWARE_VERSIONS):
+                raise ValueError(
+                    f"log {path}: line {i}: unsupported header {obj.get('format')!r} "
+                    f"version {obj.get('version')!r} (expected {HARDWARE_FORMAT!r} "
+                    f"version {_HARDWARE_VERSIONS[-1]})"
+                )
+            continue
+        if "f" in obj:
+            f = obj.pop("f")
+            if not (isinstance(f, Sequence) and len(f) == 4):
+                raise ValueError(
+                    f"log {path}: line {i} (row {len(rows)}): f must list 4 forces, got {f!r}"
+                )
+            obj.update({f"f{j + 1}": f[j] for j in range(4)})
+        rows.append(obj)
     if not rows:
         raise ValueError(f"log {path} holds no sample")
     out: dict[str, np.ndarray] = {}
@@ -234,9 +274,10 @@ def _read_sidecar(path: Path) -> dict[str, Any]:
     side = sidecar_path(path)
     if not side.exists():
         return {}
+    text = read_text_file(side, "sidecar", 'a JSON object {"commands": [a, b, c, d], "l": L}')
     try:
-        data = json.loads(side.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as e:
+        data = json.loads(text)
+    except json.JSONDecodeError as e:
         raise ValueError(f"sidecar {side}: not readable JSON ({e})") from None
     if not isinstance(data, dict) or set(data) - {"commands", "l"}:
         raise ValueError(f"sidecar {side}: expected an object with keys 'commands' and/or 'l'")
@@ -244,8 +285,9 @@ def _read_sidecar(path: Path) -> dict[str, Any]:
 
 
 def _is_motive(path: Path) -> bool:
-    with open(path, encoding="utf-8", errors="replace") as fh:
-        return fh.readline().startswith("Format Version")
+    with open(path, "rb") as fh:
+        first = fh.readline(4096).removeprefix(b"\xef\xbb\xbf").lstrip(b'"')
+    return first.startswith(b"Format Version")
 
 
 def read_log(

@@ -14,6 +14,7 @@ Rightward ``+v`` (starboard), Clockwise spins ``+r``.
 
 from __future__ import annotations
 
+import csv
 import math
 import os
 import re
@@ -23,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..dynamics.propulsion import N_THRUSTERS, NEUTRAL_COMMAND, command_to_force
+from ..validation import read_text_file
 from .manoeuvres import COLUMNS, estimate_velocities
 
 __all__ = [
@@ -92,23 +94,27 @@ def read_take(path: str | os.PathLike[str]) -> np.ndarray:
     Motive export (wrong header, unreadable number, no complete frame)."""
     path = Path(path)
     rows = []
-    with open(path, encoding="utf-8", errors="replace") as fh:
-        for i, line in enumerate(fh):
-            cells = line.rstrip("\r\n").split(",", 9)[1:9]
-            if i == HEADER_LINES - 2 and tuple(cells[1:]) != _KIND_ROW:
-                raise ValueError(f"{path}: line {i + 1} is not a rigid-body rotation/position row")
-            if i == HEADER_LINES - 1 and tuple(cells) != _AXIS_ROW:
-                raise ValueError(
-                    f"{path}: line {i + 1} lacks the Time, quaternion X, Y, Z, W and position "
-                    f"X, Y, Z columns (got {cells!r})"
-                )
-            if i < HEADER_LINES:
-                continue
-            if len(cells) == 8 and all(cells):
-                try:
-                    rows.append([float(c) for c in cells])
-                except ValueError:
-                    raise ValueError(f"{path}: line {i + 1} has a non-numeric value") from None
+    text = read_text_file(path, "Motive export", "a Motive CSV export in UTF-8")
+    for i, line in enumerate(text.split("\n")):
+        line = line.rstrip("\r")
+        if '"' in line:  # a cell quoted, as spreadsheet tools write them
+            cells = next(csv.reader([line]))[1:9]
+        else:
+            cells = line.split(",", 9)[1:9]
+        if i == HEADER_LINES - 2 and tuple(cells[1:]) != _KIND_ROW:
+            raise ValueError(f"{path}: line {i + 1} is not a rigid-body rotation/position row")
+        if i == HEADER_LINES - 1 and tuple(cells) != _AXIS_ROW:
+            raise ValueError(
+                f"{path}: line {i + 1} lacks the Time, quaternion X, Y, Z, W and position "
+                f"X, Y, Z columns (got {cells!r})"
+            )
+        if i < HEADER_LINES:
+            continue
+        if len(cells) == 8 and all(cells):
+            try:
+                rows.append([float(c) for c in cells])
+            except ValueError:
+                raise ValueError(f"{path}: line {i + 1} has a non-numeric value") from None
     if not rows:
         raise ValueError(f"{path}: no complete frame after the {HEADER_LINES} header lines")
     return np.asarray(rows)
