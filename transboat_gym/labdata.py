@@ -14,10 +14,13 @@ can skip with a clear reason.
 
 from __future__ import annotations
 
+import lzma
 import os
 import tarfile
 from collections.abc import Iterator
 from pathlib import Path
+
+from .validation import decode_text
 
 __all__ = ["LabDataMissing", "extract_lab_archive", "find_lab_data", "iter_thruster_csv"]
 
@@ -48,6 +51,9 @@ def find_lab_data() -> Path | None:
 
 def _archive(name: str) -> Path:
     root = find_lab_data()
+    env = os.environ.get(_ENV)
+    if env and (root is None or not (root / name).exists()):
+        raise LabDataMissing(f"{_ENV}={env} holds no {name}; set it to the folder holding it")
     if root is None or not (root / name).exists():
         raise LabDataMissing(
             f"the TransBoat lab data ({name}) were not found: set {_ENV} or place "
@@ -58,8 +64,9 @@ def _archive(name: str) -> Path:
 
 def iter_thruster_csv() -> Iterator[tuple[int, int, str]]:
     """Yield ``(thruster, run, csv_text)`` for every dynamometer run, read from the archive."""
-    with tarfile.open(_archive(THRUSTER_ARCHIVE), "r:xz") as tar:
-        for member in sorted(tar.getmembers(), key=lambda m: m.name):
+    src = _archive(THRUSTER_ARCHIVE)
+    with _open_archive(src) as tar:
+        for member in sorted(_members(tar, src), key=lambda m: m.name):
             parts = Path(member.name).parts
             if not member.isfile() or not member.name.endswith(".csv") or "Thruster" not in parts:
                 continue
@@ -67,7 +74,22 @@ def iter_thruster_csv() -> Iterator[tuple[int, int, str]]:
             run = int(Path(member.name).stem.rsplit("_", 1)[-1])
             fh = tar.extractfile(member)
             assert fh is not None
-            yield thruster, run, fh.read().decode("utf-8")
+            where = f"{src}: {member.name}"
+            yield thruster, run, decode_text(fh.read(), where, "thruster table", "UTF-8 CSV")
+
+
+def _open_archive(src: Path) -> tarfile.TarFile:
+    try:
+        return tarfile.open(src, "r:xz")
+    except (tarfile.TarError, lzma.LZMAError, EOFError) as exc:
+        raise ValueError(f"{src} is not a readable .tar.xz archive ({exc})") from None
+
+
+def _members(tar: tarfile.TarFile, src: Path) -> list[tarfile.TarInfo]:
+    try:
+        return tar.getmembers()
+    except (tarfile.TarError, lzma.LZMAError, EOFError) as exc:
+        raise ValueError(f"{src} is not a readable .tar.xz archive ({exc})") from None
 
 
 def extract_lab_archive(
@@ -90,7 +112,10 @@ def extract_lab_archive(
     if marker.exists() and marker.read_text() == stamp:
         return out
     out.mkdir(parents=True, exist_ok=True)
-    with tarfile.open(src, "r:xz") as tar:
-        tar.extractall(out, filter="data")
+    with _open_archive(src) as tar:
+        try:
+            tar.extractall(out, filter="data")
+        except (tarfile.TarError, lzma.LZMAError, EOFError) as exc:
+            raise ValueError(f"{src} is not a readable .tar.xz archive ({exc})") from None
     marker.write_text(stamp)
     return out

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..validation import check_dt
+from ..validation import check_dt, read_text_file
 from .base import Command, Observation
 
 __all__ = ["EndOfLog", "ReplayBackend"]
@@ -39,8 +39,9 @@ class EndOfLog(RuntimeError):
 def _read(path: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     header: dict[str, Any] = {}
     samples: list[dict[str, Any]] = []
-    with open(path, encoding="utf-8") as fh:
-        lines = fh.readlines()
+    lines = read_text_file(
+        path, "replay log", "JSON lines of the hardware backend's log"
+    ).splitlines(keepends=True)
     for i, line in enumerate(lines):
         try:
             rec = json.loads(line)
@@ -48,6 +49,8 @@ def _read(path: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
             if i == len(lines) - 1 and not line.endswith("\n"):
                 break  # torn by a crash: everything before it stands
             raise ValueError(f"replay log {path}: line {i + 1} is not JSON") from None
+        if not isinstance(rec, dict):
+            raise ValueError(f"replay log {path}: line {i + 1} is not a JSON object")
         if "format" in rec:
             header = rec
             continue

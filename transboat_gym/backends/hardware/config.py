@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from ...validation import read_text_file
 from .mocap import MocapConfig
 
 __all__ = ["BoardConfig", "HardwareConfig", "MagnetConfig", "SafetyConfig", "load_config"]
@@ -128,7 +129,7 @@ def load_config(
     path = Path(config)
     if not path.is_file():
         raise ValueError(f"boat config {path}: no such file")
-    text = path.read_text(encoding="utf-8")
+    text = read_text_file(path, "boat config", "a YAML or JSON boat config")
     try:
         import yaml
     except ImportError:
