@@ -210,3 +210,10 @@ def test_sysid_plots_a_file_is_refused_before_any_fit(tmp_path, log, capsys, no_
     run = _jsonl(tmp_path, log)
     err = _cli_err(capsys, [str(run), "--out", str(tmp_path / "p.json"), "--plots", str(run)])
     assert f"--plots {run} is a file; expected a folder" in err
+
+
+def test_a_log_path_that_is_a_directory_is_named_as_one(tmp_path):
+    folder = tmp_path / "run.csv"
+    folder.mkdir()
+    with pytest.raises(ValueError, match=r"run\.csv is a directory; expected a log file"):
+        read_log(folder)

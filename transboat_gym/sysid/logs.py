@@ -14,7 +14,12 @@ A log is a ``dict`` of 1-D float arrays with the columns of :data:`.manoeuvres.C
 * the hardware backend's log, JSON lines (``.jsonl``; schema in ``docs/design/sysid.md``):
   an optional header object ``{"format": "transboat-log", "version": 1, ...}``, then one
   object per sample with the keys ``t, x, y, psi, f, l`` (``f`` the list of the four applied
-  thruster forces [N]; ``f1 .. f4`` accepted instead) and optionally ``u, v, r``.
+  thruster forces [N]; ``f1 .. f4`` accepted instead) and optionally ``u, v, r``. A last line
+  without its newline that is not a JSON object (a write a crash cut short) is skipped with a
+  warning naming the file and line; a bad line anywhere else is an error.
+
+Files are UTF-8 (a leading byte-order mark dropped; CSV cells may be quoted as spreadsheet
+tools write them); a byte that is not UTF-8 is a ``ValueError`` naming the file and line.
 
 :func:`validate_log` is what every log passes through before a fit: a missing column,
 non-numeric or non-finite values, unequal lengths, time that does not increase and a log too
@@ -308,6 +313,11 @@ def read_log(
         A validated log with the columns of :data:`.manoeuvres.COLUMNS`, in that order.
     """
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(
+            f"log {path} is a directory; expected a log file (.csv, .parquet, .pq, .jsonl); "
+            "transboat-sysid searches folders for them"
+        )
     if not path.is_file():
         raise ValueError(f"log {path}: no such file")
     suffix = path.suffix.lower()
