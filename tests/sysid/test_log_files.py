@@ -217,3 +217,27 @@ def test_a_log_path_that_is_a_directory_is_named_as_one(tmp_path):
     folder.mkdir()
     with pytest.raises(ValueError, match=r"run\.csv is a directory; expected a log file"):
         read_log(folder)
+
+
+def _run_folder(tmp_path):
+    from transboat_gym.backends.hardware.log import RunLog
+
+    log = RunLog(tmp_path / "runs" / "boat.jsonl", dt=0.1)
+    for k in range(40):
+        log.sample(np.array([0.01 * k, 0, 0, 0.1, 0, 0]), np.ones(4), 0.0)
+        log.event("pose", x=0.01 * k)
+    log.close()
+    return tmp_path / "runs"
+
+
+def test_a_folder_of_run_logs_is_read_without_their_events_files(tmp_path):
+    folder = _run_folder(tmp_path)
+    logs = sysid_cli.collect_logs([folder])
+    assert [list(v) for v in logs.values()] == [[str(folder / "boat.jsonl")]]
+
+
+def test_an_events_file_named_as_a_log_says_which_file_to_pass(tmp_path):
+    events = _run_folder(tmp_path) / "boat.events.jsonl"
+    match = r"boat\.events\.jsonl is the events file of a run; pass the samples file beside it"
+    with pytest.raises(ValueError, match=match + r", .*boat\.jsonl"):
+        read_log(events)

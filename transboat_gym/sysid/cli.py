@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from .fit import identify, validate
-from .logs import decimate, read_log
+from .logs import EVENTS_SUFFIX, decimate, read_log
 from .models import ModelStructure
 from .results import document, plain, points_table, polynomial_table, residual_table, write_json
 
@@ -54,7 +54,11 @@ def collect_logs(
     files: list[Path] = []
     for p in map(Path, paths):
         if p.is_dir():
-            found = sorted(f for f in p.rglob("*") if f.suffix.lower() in _SUFFIXES)
+            found = sorted(
+                f
+                for f in p.rglob("*")
+                if f.suffix.lower() in _SUFFIXES and not f.name.endswith(EVENTS_SUFFIX)
+            )
             if not found:
                 raise ValueError(f"{p}: no log file ({', '.join(_SUFFIXES)}) in this folder")
             files += found

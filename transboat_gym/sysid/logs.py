@@ -46,6 +46,7 @@ from .manoeuvres import COLUMNS, estimate_velocities
 from .motive import read_motive_csv
 
 __all__ = [
+    "EVENTS_SUFFIX",
     "HARDWARE_FORMAT",
     "MIN_SAMPLES",
     "OPTIONAL_COLUMNS",
@@ -63,6 +64,9 @@ OPTIONAL_COLUMNS: tuple[str, ...] = ("u", "v", "r")
 #: The ``format`` of the hardware backend's JSON-lines header.
 HARDWARE_FORMAT = "transboat-log"
 _HARDWARE_VERSIONS = (1,)
+#: The hardware backend writes its frames and faults beside the samples, ``<name>.events.jsonl``:
+#: not a log to identify from (folders are searched without them).
+EVENTS_SUFFIX = ".events.jsonl"
 _VEL = ("u", "v", "r")
 
 
@@ -320,6 +324,11 @@ def read_log(
         )
     if not path.is_file():
         raise ValueError(f"log {path}: no such file")
+    if path.name.endswith(EVENTS_SUFFIX):
+        samples = path.with_name(path.name[: -len(EVENTS_SUFFIX)] + ".jsonl")
+        raise ValueError(
+            f"log {path} is the events file of a run; pass the samples file beside it, {samples}"
+        )
     suffix = path.suffix.lower()
     if suffix == ".csv" and _is_motive(path):
         side = _read_sidecar(path)
