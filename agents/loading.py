@@ -1,10 +1,12 @@
 """Trained agents as policies like any other: ``agents.load(name_or_path).predict(obs)``.
 
-An *agent bundle* is a directory with ``model.zip`` (the SB3 model) and ``agent.json``: the
-algorithm, the env id and options it was trained on, the observation normalisation (the
-``VecNormalize`` statistics as plain numbers, so no pickle is needed to use it), the command that
-reproduces it and its evaluation. ``train.py`` writes one at ``<run>/agent/``; the shipped agents
-live in ``agents/pretrained/<name>/``.
+An *agent bundle* (:mod:`agents.bundle`) is a directory with ``manifest.json`` (the SHA-256 of
+the other files), ``agent.json`` (the algorithm, the env id and options it was trained on, the
+observation normalisation as plain numbers, the policy's recipe, the command that reproduces it
+and its evaluation) and ``weights.pt`` (the policy's tensors). Loading checks the digests, then
+every field, rebuilds the policy from its recipe and reads the tensors with
+``weights_only=True``: nothing is unpickled. ``train.py`` writes one at ``<run>/agent/``; the
+shipped agents live in ``agents/pretrained/<name>/``.
 """
 
 from __future__ import annotations
@@ -18,8 +20,25 @@ import numpy as np
 
 from transboat_gym.files import atomic_write, atomic_write_text
 
+from .bundle import (
+    MANIFEST,
+    META,
+    WEIGHTS,
+    BundleError,
+    check_meta,
+    check_spaces,
+    decode_value,
+    encode_value,
+    manifest_for,
+    read_json,
+    space_from_json,
+    space_to_json,
+    verify_manifest,
+)
+
 __all__ = [
     "PRETRAINED_DIR",
+    "BundleError",
     "LoadedAgent",
     "available",
     "bundle_dir",
@@ -32,7 +51,10 @@ PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 
 
 class LoadedAgent:
-    """A trained SB3 model behind SB3's ``predict``, with its observation normalisation.
+    """A trained SB3 policy behind SB3's ``predict``, with its observation normalisation.
+
+    ``model`` is the SB3 policy network (``BasePolicy``: ``predict``, ``observation_space``,
+    ``action_space``), rebuilt from the bundle's recipe; ``meta`` the checked ``agent.json``.
 
     ``predict`` defaults to ``deterministic=True`` (an agent loaded to be evaluated); observations
     are normalised exactly as ``VecNormalize`` did during training. An agent trained with
@@ -117,50 +139,97 @@ def available() -> list[str]:
 
 
 def bundle_dir(name_or_path: str | os.PathLike[str]) -> Path:
+    """The bundle directory of a shipped name, a bundle directory (or a file in it) or a train.py
+    run directory."""
     text = os.fspath(name_or_path)
     shipped = PRETRAINED_DIR / text
-    if "/" not in text and (shipped / "agent.json").is_file():
+    if "/" not in text and (shipped / META).is_file():
         return shipped
     path = Path(text)
-    if path.is_file() and path.suffix == ".zip":
+    if path.is_file():
         path = path.parent
-    if path.is_dir() and (path / "agent.json").is_file():
+    if path.is_dir() and (path / META).is_file():
         return path
-    if path.is_dir() and (path / "agent" / "agent.json").is_file():  # a train.py run directory
+    if path.is_dir() and (path / "agent" / META).is_file():  # a train.py run directory
         return path / "agent"
     raise ValueError(
         f"no agent {text!r}: give a shipped name ({', '.join(available()) or 'none shipped'}), "
-        "an agent directory with agent.json and model.zip, or a train.py run directory"
+        f"an agent bundle directory ({MANIFEST}, {META}, {WEIGHTS}) or a train.py run directory"
     )
 
 
 def read_meta(name_or_path: str | os.PathLike[str]) -> tuple[Path, dict[str, Any]]:
-    """An agent's bundle directory and its checked ``agent.json``, without loading torch."""
+    """An agent's bundle directory and its checked ``agent.json``, without loading torch: the
+    manifest's digests first, then every field (:func:`agents.bundle.check_meta`)."""
     path = bundle_dir(name_or_path)
+    verify_manifest(path)
+    where = str(path / META)
+    return path, check_meta(read_json(path / META, "agent file"), where)
+
+
+def _zero_schedule(_progress: float) -> float:
+    return 0.0
+
+
+def _build_policy(path: Path, meta: dict[str, Any], device: str) -> Any:
+    """The SB3 policy the recipe describes, with the bundle's tensors (``weights_only``)."""
+    import gymnasium as gym
+    import torch
+
+    from .algos import algo_class
+
+    where = str(path / META)
+    recipe = meta["policy"]
+    cls = algo_class(meta["algo"])
+    aliases = getattr(cls, "policy_aliases", {})
+    if recipe["class"] not in aliases:
+        raise BundleError(f"{where}: policy.class must be one of {meta['algo']}'s policies "
+                          f"({', '.join(aliases)}), got {recipe['class']!r}")  # fmt: skip
+    obs_space = space_from_json(recipe["observation_space"], f"{where} policy.observation_space")
+    act_space = space_from_json(recipe["action_space"], f"{where} policy.action_space")
+    env_id, env_kwargs = meta["env_id"], dict(meta.get("env_kwargs", {}))
+    if env_id not in gym.registry:
+        ours = sorted(k for k in gym.registry if k.startswith("TransBoat/"))
+        raise BundleError(f"{where}: env_id {env_id!r} is not registered; registered: {ours}")
     try:
-        meta = json.loads((path / "agent.json").read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path / 'agent.json'} is not valid JSON ({exc})") from None
-    for key in ("algo", "env_id"):
-        if key not in meta:
-            raise ValueError(f"{path / 'agent.json'} lacks {key!r}")
-    return path, meta
+        env = gym.make(env_id, **env_kwargs)
+    except (TypeError, ValueError) as exc:
+        raise BundleError(f"{where}: env_kwargs {env_kwargs} rejected by {env_id}: {exc}") from None
+    try:
+        check_spaces(obs_space, act_space, env.observation_space, env.action_space,
+                     int(meta.get("frame_stack", 1)), where)  # fmt: skip
+    finally:
+        env.close()
+    kwargs = decode_value(recipe["kwargs"], f"{where} policy.kwargs")
+    try:
+        policy = aliases[recipe["class"]](obs_space, act_space, _zero_schedule, **kwargs)
+    except (TypeError, ValueError, KeyError) as exc:
+        raise BundleError(f"{where}: policy.kwargs do not build {recipe['class']}: {exc}") from None
+    weights = path / WEIGHTS
+    try:
+        state = torch.load(weights, map_location=device, weights_only=True)
+    except Exception as exc:  # an UnpicklingError for anything but tensors
+        raise BundleError(f"cannot read {weights} as tensors only: {type(exc).__name__}: {exc}"
+                          ) from None  # fmt: skip
+    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise BundleError(f"{weights} must hold a mapping of names to tensors")
+    try:
+        policy.load_state_dict(state, strict=True)
+    except RuntimeError as exc:
+        raise BundleError(f"{weights} does not fit the policy of {where}: {exc}") from None
+    policy.to(device)
+    policy.set_training_mode(False)
+    return policy
 
 
 def load(name_or_path: str | os.PathLike[str], device: str = "cpu") -> LoadedAgent:
-    """Load a shipped agent by name, an agent bundle directory or a train.py run directory."""
-    from .algos import algo_class
+    """Load a shipped agent by name, an agent bundle directory or a train.py run directory.
 
+    Nothing is unpickled (:mod:`agents.bundle`); a bundle that fails its manifest, has a field
+    out of range or whose env id and options give other spaces than its policy's is a
+    :class:`BundleError` (a ``ValueError``) naming the file and the field."""
     path, meta = read_meta(name_or_path)
-    cls = algo_class(meta["algo"])
-    model_file = path / "model.zip"
-    if not model_file.is_file():
-        raise ValueError(f"agent {path} has no model.zip")
-    try:
-        model = cls.load(model_file, device=device)
-    except Exception as exc:  # SB3 raises many kinds on a damaged zip
-        raise ValueError(f"cannot load {model_file}: {type(exc).__name__}: {exc}") from exc
-    return LoadedAgent(model, meta, path)
+    return LoadedAgent(_build_policy(path, meta, device), meta, path)
 
 
 def normalization_stats(vecnormalize: Any | None) -> dict[str, Any] | None:
@@ -176,15 +245,42 @@ def normalization_stats(vecnormalize: Any | None) -> dict[str, Any] | None:
     }
 
 
+def policy_recipe(model: Any) -> dict[str, Any]:
+    """The JSON recipe of ``model``'s policy (``agent.json``'s ``policy``)."""
+    cls_name = next(
+        (alias for alias, c in type(model).policy_aliases.items() if c is model.policy_class), None
+    )
+    if cls_name is None:
+        raise BundleError(f"policy class {model.policy_class.__name__} has no alias of "
+                          f"{type(model).__name__}: only its aliases can be bundled")  # fmt: skip
+    params = model.policy._get_constructor_parameters()
+    for key in ("observation_space", "action_space", "lr_schedule"):
+        params.pop(key, None)
+    return {
+        "class": cls_name,
+        "kwargs": encode_value(params, "policy.kwargs"),
+        "observation_space": space_to_json(model.policy.observation_space),
+        "action_space": space_to_json(model.policy.action_space),
+    }
+
+
 def export_agent(
     out_dir: str | Path, model: Any, vecnormalize: Any | None, meta: dict[str, Any]
 ) -> Path:
-    """Write an agent bundle (``model.zip`` + ``agent.json``) atomically."""
+    """Write an agent bundle (``weights.pt``, ``agent.json``, then ``manifest.json``), each file
+    atomically; the manifest last, so a crash in between leaves a bundle that fails its check."""
+    import torch
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write(
-        out / "model.zip", lambda tmp: model.save(tmp, exclude=["replay_buffer", "rollout_buffer"])
-    )
-    full = {**meta, "obs_normalization": normalization_stats(vecnormalize)}
-    atomic_write_text(out / "agent.json", json.dumps(full, indent=1, default=str) + "\n")
+    state = {k: v.detach().cpu() for k, v in model.policy.state_dict().items()}
+    atomic_write(out / WEIGHTS, lambda tmp: torch.save(state, tmp))
+    full = {
+        **meta,
+        "obs_normalization": normalization_stats(vecnormalize),
+        "policy": policy_recipe(model),
+    }
+    atomic_write_text(out / META, json.dumps(full, indent=1, default=str) + "\n")
+    check_meta(json.loads((out / META).read_text()), str(out / META))
+    atomic_write_text(out / MANIFEST, json.dumps(manifest_for(out), indent=1) + "\n")
     return out

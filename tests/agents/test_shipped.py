@@ -27,7 +27,7 @@ def test_the_issue_s_agents_are_shipped():
 def test_shipped_agent_loads_and_acts_in_its_spaces(name):
     meta = json.loads((PRETRAINED_DIR / name / "agent.json").read_text())
     assert meta["command"].startswith("python train.py") and meta["num_timesteps"] > 0
-    assert (PRETRAINED_DIR / name / "model.zip").stat().st_size < 400_000
+    assert (PRETRAINED_DIR / name / "weights.pt").stat().st_size < 400_000
     agent = agents.load(name)
     env = gym.make(agent.env_id, **agent.env_kwargs)
     obs, _ = env.reset(seed=0)
@@ -74,3 +74,19 @@ def test_shipped_docking_agent_docks_in_calm_water():
                 break
         docked += bool(info["docked"])
     assert docked >= 2, docked
+
+
+REFERENCE = PRETRAINED_DIR.parents[1] / "tests" / "agents" / "data" / "shipped_actions.npz"
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_agent_acts_as_its_sb3_model_zip_did(name):
+    """The bundles were converted from SB3 model.zip files (tools/convert_agent.py): the same
+    actions, bit for bit, on the observations recorded with the old loader."""
+    with np.load(REFERENCE) as ref:
+        obs, actions, batch = (ref[f"{name}/{k}"] for k in ("obs", "actions", "batch_actions"))
+    agent = agents.load(name)
+    for o, a in zip(obs, actions, strict=True):
+        np.testing.assert_array_equal(agent.predict(o)[0], a)
+    np.testing.assert_array_equal(agent.predict(obs)[0], batch)
+    assert not (PRETRAINED_DIR / name / "model.zip").exists()

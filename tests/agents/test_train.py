@@ -75,7 +75,7 @@ def test_save_load_gives_identical_actions(tmp_path):
     cfg = load_config(TRACK, "sac", algo_class("sac"), run / "config.yml")
     norm = VecNormalize.load(str(ckpt / "vecnormalize.pkl"), make_training_env(cfg, 0))
     np.testing.assert_allclose(agent.normalize(obs), norm.normalize_obs(obs), rtol=1e-6)
-    assert (run / "agent" / "model.zip").stat().st_size < 500_000
+    assert (run / "agent" / "weights.pt").stat().st_size < 500_000
 
 
 def test_resume_continues_step_count_and_replay_buffer(tmp_path):
