@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import signal
+import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -20,6 +22,8 @@ from typing import Any
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
+
+from transboat_gym.files import atomic_write
 
 from .checkpoint import write_checkpoint
 from .config import TrainConfig
@@ -66,6 +70,12 @@ class TaskEval(EvalCallback):
         **kwargs: Any,
     ) -> None:
         super().__init__(*args, **kwargs)
+        # SB3 rewrites evaluations.npz in place, which a kill -9 can tear: it writes a scratch
+        # file that replaces evaluations.npz after each evaluation
+        self.history_file: Path | None = None
+        if self.log_path is not None:
+            self.history_file = Path(self.log_path).with_name("evaluations.npz")
+            self.log_path = str(self.history_file.with_name(f".evaluations.tmp-{os.getpid()}.npz"))
         self.metrics_file = metrics_file
         self.clock = clock
         self.write_text = write_text
@@ -86,6 +96,8 @@ class TaskEval(EvalCallback):
         due = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
         self._errors, self._docked = [], []
         go_on = super()._on_step()
+        if due and self.history_file is not None and self.log_path is not None:
+            os.replace(self.log_path, self.history_file)
         if due:
             row = {
                 "timesteps": int(self.num_timesteps),
@@ -193,18 +205,59 @@ def make_callbacks(
         clock=clock,
         write_text=write_text,
     )
-    if metrics_file.is_file():
-        eval_cb.task_history = json.loads(metrics_file.read_text())
-    history = run / "eval" / "evaluations.npz"
-    if history.is_file():  # keep the curve of the steps before a resume
-        with np.load(history) as h:
-            eval_cb.evaluations_timesteps = list(h["timesteps"])
-            eval_cb.evaluations_results = [list(r) for r in h["results"]]
-            eval_cb.evaluations_length = [list(r) for r in h["ep_lengths"]]
+    if state:  # a resume: the history up to the checkpoint, not what came after it
+        _restore_history(eval_cb, run / "eval", int(state["num_timesteps"]), write_text)
+        # evaluate at the same steps as an uninterrupted run would
+        eval_cb.n_calls = int(state["num_timesteps"]) // cfg.n_envs
     eval_cb.best_mean_reward = float(state.get("best_mean_reward", -np.inf))
     save = SaveCheckpoint(run / "checkpoints", cfg.algo, eval_cb, clock)
     return TrainingCallbacks(
         CallbackList([eval_cb, Checkpoints(checkpoint_freq, save)]), save, eval_cb
+    )
+
+
+def _restore_history(
+    eval_cb: TaskEval, eval_dir: Path, steps: int, write_text: Callable[[Path, str], None]
+) -> None:
+    """Load the evaluation history of a run resumed at step ``steps``, rolled back to it: a run
+    killed after its checkpoint (``kill -9``) evaluated on past it, and those rows are dropped,
+    so timesteps and wall times only increase. Both files are rewritten at once."""
+    eval_dir.mkdir(parents=True, exist_ok=True)
+    metrics_file = eval_dir / "metrics.json"
+    rows: list[dict[str, Any]] = []
+    if metrics_file.is_file():
+        try:
+            rows = json.loads(metrics_file.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"--resume: {metrics_file} is not valid JSON ({exc})") from None
+        if not isinstance(rows, list) or not all(
+            isinstance(r, dict) and isinstance(r.get("timesteps"), int) for r in rows
+        ):
+            raise ValueError(f"--resume: {metrics_file} must be a list of rows with timesteps")
+    eval_cb.task_history = [r for r in rows if r["timesteps"] <= steps]
+    write_text(metrics_file, json.dumps(eval_cb.task_history, indent=1))
+    history = eval_dir / "evaluations.npz"
+    if not history.is_file():
+        return
+    try:
+        with np.load(history, allow_pickle=False) as h:
+            ts, res, lens = h["timesteps"], h["results"], h["ep_lengths"]
+    except (KeyError, ValueError, OSError, EOFError) as exc:  # torn by a kill mid-write
+        print(f"--resume: {history} unreadable ({exc}); its curve restarts", file=sys.stderr)
+        history.unlink()
+        return
+    keep = np.asarray(ts) <= steps
+    eval_cb.evaluations_timesteps = [int(t) for t in np.asarray(ts)[keep]]
+    eval_cb.evaluations_results = [list(r) for r in np.asarray(res)[keep]]
+    eval_cb.evaluations_length = [list(r) for r in np.asarray(lens)[keep]]
+    atomic_write(
+        history,
+        lambda tmp: np.savez(
+            tmp,
+            timesteps=eval_cb.evaluations_timesteps,
+            results=eval_cb.evaluations_results,
+            ep_lengths=eval_cb.evaluations_length,
+        ),
     )
 
 

@@ -149,14 +149,38 @@ def _normalize_only(venv: VecEnv, cfg: TrainConfig, training: bool, path: Path |
     if cfg.normalize is None:
         return venv
     if path is not None:
-        norm = VecNormalize.load(str(path), venv)
-        norm.training = training
-        if not training:
-            norm.norm_reward = False
-        return norm
+        return _restored(venv, Path(path), training)
     kwargs = dict(cfg.normalize)
     kwargs.setdefault("gamma", cfg.hyperparams.get("gamma", 0.99))
     if not training:
         kwargs["norm_reward"] = False
     norm = VecNormalize(venv, training=training, **kwargs)
+    return norm
+
+
+def _restored(venv: VecEnv, path: Path, training: bool) -> VecNormalize:
+    """``VecNormalize`` over ``venv`` with the statistics of a checkpoint's ``vecnormalize.npz``
+    (plain arrays, no pickle), frozen and without reward scaling unless ``training``."""
+    from .checkpoint import CorruptCheckpointError, read_normalization
+
+    s = read_normalization(path)
+    if s["obs_mean"].shape != venv.observation_space.shape:
+        raise CorruptCheckpointError(
+            f"{path}: obs_mean has shape {s['obs_mean'].shape}, the env's observations "
+            f"{venv.observation_space.shape}"
+        )
+    norm = VecNormalize(
+        venv,
+        training=training,
+        norm_obs=s["norm_obs"],
+        norm_reward=s["norm_reward"] and training,
+        clip_obs=s["clip_obs"],
+        clip_reward=s["clip_reward"],
+        gamma=s["gamma"],
+        epsilon=s["epsilon"],
+    )
+    norm.obs_rms.mean, norm.obs_rms.var = s["obs_mean"], s["obs_var"]
+    norm.obs_rms.count = float(s["obs_count"])
+    norm.ret_rms.mean, norm.ret_rms.var = s["ret_mean"].reshape(()), s["ret_var"].reshape(())
+    norm.ret_rms.count = float(s["ret_count"])
     return norm

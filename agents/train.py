@@ -25,6 +25,7 @@ import argparse
 import json
 import os
 import shlex
+import shutil
 import sys
 import time
 from dataclasses import dataclass
@@ -34,7 +35,13 @@ from typing import Any
 import numpy as np
 
 from .algos import ALGOS, OFF_POLICY, algo_class
-from .checkpoint import latest_checkpoint, verify_checkpoint
+from .checkpoint import (
+    NORMALIZATION,
+    check_trusted,
+    latest_checkpoint,
+    remove_stale_temporaries,
+    verify_checkpoint,
+)
 from .config import TrainConfig, load_config, parse_overrides
 
 __all__ = ["TrainRun", "build_parser", "main", "train"]
@@ -96,6 +103,24 @@ def _write_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def _discard_history(run_dir: Path) -> None:
+    """A fresh run in the directory of a run that crashed before its first checkpoint (nothing
+    to resume) starts clean: that run's evaluation history and best model are removed."""
+    stale = [run_dir / d for d in ("eval", "best", "agent") if (run_dir / d).exists()]
+    if not stale:
+        return
+    print(
+        f"{run_dir} holds an earlier run that left no checkpoint (nothing to resume): removing "
+        f"its {', '.join(p.name for p in stale)}",
+        file=sys.stderr,
+    )
+    for p in stale:
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p)
+        else:
+            p.unlink()
+
+
 def train(run: TrainRun) -> dict[str, Any]:
     """Train (or resume) one agent as ``run`` describes; returns a summary (run dir, steps,
     evaluation, wall time).
@@ -116,6 +141,7 @@ def train(run: TrainRun) -> dict[str, Any]:
     torch.set_num_threads(max(int(run.threads), 1))
     env_over = dict(run.env_kwargs or {})
     run_dir = Path(run.out) / (run.name or _run_name(env_id, algo, seed, env_over))
+    remove_stale_temporaries(run_dir, run_dir / "checkpoints", run_dir / "eval")
     ckpt = latest_checkpoint(run_dir / "checkpoints")
 
     if resume:
@@ -143,6 +169,7 @@ def train(run: TrainRun) -> dict[str, Any]:
             cfg.n_envs = int(run.n_envs)
         if run.vec_env is not None:
             cfg.vec_env = run.vec_env
+        _discard_history(run_dir)
         run_dir.mkdir(parents=True, exist_ok=True)
         entry = cfg.as_zoo_entry()
         record = {
@@ -162,13 +189,18 @@ def train(run: TrainRun) -> dict[str, Any]:
     if resume:
         assert ckpt is not None
         state = verify_checkpoint(ckpt)
-        norm_file = ckpt / "vecnormalize.pkl"
+        norm_file = ckpt / NORMALIZATION
         venv = normalized(venv, cfg, True, norm_file if norm_file.is_file() else None)
         eval_env = normalized(eval_env, cfg, False, norm_file if norm_file.is_file() else None)
+        buffer = ckpt / "replay_buffer.pkl"
+        # SB3's files hold pickles: only the user's own (the trust boundary, agents.checkpoint)
+        for f in (ckpt / "model.zip", buffer):
+            if f.is_file():
+                check_trusted(f)
         try:
             model = cls.load(ckpt / "model.zip", env=venv, device=run.device, tensorboard_log=tb)
-            if algo in OFF_POLICY and (ckpt / "replay_buffer.pkl").is_file():
-                model.load_replay_buffer(ckpt / "replay_buffer.pkl")
+            if algo in OFF_POLICY and buffer.is_file():
+                model.load_replay_buffer(buffer)
         except Exception as exc:
             raise ValueError(f"cannot resume from {ckpt}: {type(exc).__name__}: {exc}") from exc
     else:

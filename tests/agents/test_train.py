@@ -66,14 +66,15 @@ def test_save_load_gives_identical_actions(tmp_path):
     # the loaded agent normalises as VecNormalize did: the model sees the same input
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.envs import make_training_env
+    from agents.envs import make_training_env, normalized
 
     ckpt = latest_checkpoint(run / "checkpoints")
     from agents.algos import algo_class
     from agents.config import load_config
 
     cfg = load_config(TRACK, "sac", algo_class("sac"), run / "config.yml")
-    norm = VecNormalize.load(str(ckpt / "vecnormalize.pkl"), make_training_env(cfg, 0))
+    norm = normalized(make_training_env(cfg, 0), cfg, False, ckpt / "vecnormalize.npz")
+    assert isinstance(norm, VecNormalize)
     np.testing.assert_allclose(agent.normalize(obs), norm.normalize_obs(obs), rtol=1e-6)
     assert (run / "agent" / "weights.pt").stat().st_size < 500_000
 
@@ -243,7 +244,7 @@ def test_frame_stacked_agent_acts_as_the_trained_chain(tmp_path):
     assert agent.frame_stack == 3 and agent.obs_dim * 3 == agent.observation_space.shape[0]
     cfg = load_config(TRACK, "sac", algo_class("sac"), run / "config.yml")
     ckpt = latest_checkpoint(run / "checkpoints")
-    chain = normalized(make_training_env(cfg, 77), cfg, False, ckpt / "vecnormalize.pkl")
+    chain = normalized(make_training_env(cfg, 77), cfg, False, ckpt / "vecnormalize.npz")
     d = agent.obs_dim
     stacked = chain.reset()
     raw = chain.get_original_obs()[:, -d:]
