@@ -11,7 +11,8 @@ verified, see :mod:`agents.checkpoint`), ``eval/evaluations.npz`` (the training 
 seeds), ``best/best_model.zip``, ``tb/`` (TensorBoard) and ``agent/`` (the final agent bundle
 that :func:`agents.load` reads). Ctrl-C or SIGTERM writes a checkpoint before exiting;
 ``--resume`` continues from the newest one with the step count, replay buffer, observation
-normalisation and evaluation history intact.
+normalisation and evaluation history (rolled back to that checkpoint) intact; SB3's pickles are
+resumed only from the user's own files (:mod:`agents.checkpoint`, trust boundary).
 
 The pieces: :mod:`agents.envs` (the vector envs, normalisation, frame stack),
 :mod:`agents.callbacks` (evaluation, checkpoints, interrupt), this module (:class:`TrainRun`,

@@ -8,7 +8,8 @@ Resolution order for a name:
    ``controller="pid"``); ``zero`` (no thrust, magnet off) and ``random`` (uniform actions,
    seeded from the episode's seed);
 2. ``module:Class``: imported and built as ``Class(env)``;
-3. a path to a saved agent (``.zip``, or any existing file or directory): ``agents.load(path)``;
+3. a path to a saved agent (an agent bundle, a file in one, or a train.py run directory; any
+   existing path, or one ending ``.zip``): ``agents.load(path)``, which unpickles nothing;
 4. any other name: a shipped agent, ``agents.load(name)`` (imported only then), if
    ``agents.available()`` lists it.
 
@@ -126,7 +127,7 @@ def valid_names(kind: str) -> str:
     shipped = f"; shipped agents: {', '.join(agents)}" if agents else "; no shipped agents yet"
     return (
         f"built-ins {', '.join(BUILTINS)} (the {kind} task's controllers), 'module:Class' "
-        f"(built as Class(env)), or the path of a saved agent (.zip){shipped}"
+        f"(built as Class(env)), or the path of a saved agent bundle{shipped}"
     )
 
 
