@@ -106,13 +106,19 @@ def _write_text(path: Path, text: str) -> None:
 
 def _discard_history(run_dir: Path) -> None:
     """A fresh run in the directory of a run that crashed before its first checkpoint (nothing
-    to resume) starts clean: that run's evaluation history and best model are removed."""
-    stale = [run_dir / d for d in ("eval", "best", "agent") if (run_dir / d).exists()]
+    to resume) starts clean: that run's evaluation history and best model are removed. A
+    finished run's agent bundle is never removed: its directory refuses a fresh start."""
+    if (run_dir / "agent").exists():
+        raise ValueError(
+            f"{run_dir} holds a finished run's agent ({run_dir / 'agent'}) and no checkpoint to "
+            "resume: pass --name to start another run, or remove that directory"
+        )
+    stale = [run_dir / d for d in ("eval", "best") if (run_dir / d).exists()]
     if not stale:
         return
     print(
         f"{run_dir} holds an earlier run that left no checkpoint (nothing to resume): removing "
-        f"its {', '.join(p.name for p in stale)}",
+        f"its {', '.join(p.name + '/' for p in stale)} and starting clean",
         file=sys.stderr,
     )
     for p in stale:

@@ -9,6 +9,7 @@ import itertools
 import json
 import os
 import pickle
+import shutil
 import signal
 import subprocess
 import sys
@@ -146,6 +147,12 @@ def test_a_fresh_run_in_a_crashed_run_s_folder_starts_clean(tmp_path):
     assert json.loads((run / "agent" / "agent.json").read_text())["evaluation"]["timesteps"] == [
         100, 200,
     ]  # fmt: skip
+    # a finished run's agent is never deleted: without a checkpoint its folder refuses
+    for ckpt in (run / "checkpoints").iterdir():
+        shutil.rmtree(ckpt)
+    with pytest.raises(ValueError, match=r"holds a finished run's agent .* pass --name"):
+        _small_run(tmp_path, eval_freq=100)
+    assert (run / "agent" / "agent.json").is_file()
 
 
 def _relist(ckpt: Path, name: str) -> None:
