@@ -25,6 +25,7 @@ __all__ = [
     "check_finite",
     "check_in_range",
     "check_last_axis",
+    "check_number",
     "check_positive",
     "check_positive_int",
     "is_positive_int",
@@ -145,3 +146,32 @@ def load_json_file(path: str | os.PathLike[str], what: str, build: Callable[[Any
         return build(data)
     except ValueError as exc:
         raise ValueError(f"{what} {path}: {exc}") from None
+
+
+def check_number(
+    value: Any,
+    name: str,
+    lo: float,
+    hi: float,
+    unit: str = "",
+    *,
+    integer: bool = False,
+    lo_open: bool = False,
+) -> Any:
+    """A real number (an int if ``integer``) in ``[lo, hi]`` (``(lo, hi]`` if ``lo_open``), or a
+    ``ValueError`` naming ``name``, the allowed range with its ``unit`` and the value given.
+
+    Strictly typed, for settings read from files: a string (``"0.6"``), a bool, NaN or inf is
+    refused rather than converted; ``integer`` refuses ``2.5`` and ``2.0`` alike."""
+    kind = "an integer" if integer else "a number"
+    interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
+    ok_type = (int, np.integer) if integer else (int, float, np.integer, np.floating)
+    ok = not isinstance(value, bool) and isinstance(value, ok_type)
+    if ok:
+        v = float(value)
+        ok = math.isfinite(v) and (lo < v if lo_open else lo <= v) and v <= hi
+    if not ok:
+        raise ValueError(
+            f"{name} must be {kind} in {interval}, got {value!r} ({type(value).__name__})"
+        )
+    return int(value) if integer else float(value)

@@ -17,6 +17,7 @@ unicast, to the address the client's connect and keep-alives come from.
 
 from __future__ import annotations
 
+import ipaddress
 import math
 import socket
 import struct
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...sysid.motive import planar_state
+from ...validation import check_number
 
 __all__ = ["FakeMotive", "MocapClient", "MocapConfig", "PoseFilter", "pose_to_motive"]
 
@@ -50,6 +52,35 @@ class MocapConfig:
     alpha: float = 0.5
     beta: float = 0.1
     time_scale: float = 1.0  # > 1 only in the digital twin: the pose's clock runs this much faster
+
+    def __post_init__(self) -> None:
+        _address(self.server, "server")
+        _address(self.local, "local")
+        if self.multicast is not None and not _address(self.multicast, "multicast").is_multicast:
+            raise ValueError(
+                f"multicast must be a multicast group (224.0.0.0/4) or null for unicast, "
+                f"got {self.multicast!r}"
+            )
+        set_ = object.__setattr__
+        for name in ("command_port", "data_port"):
+            set_(self, name, check_number(getattr(self, name), name, 1, 65535, integer=True))
+        set_(self, "rigid_body_id", check_number(self.rigid_body_id, "rigid_body_id", 0,
+                                                 2**31 - 1, integer=True))  # fmt: skip
+        set_(self, "stale_s", check_number(self.stale_s, "stale_s", 0, 0.5, "s", lo_open=True))
+        wait = check_number(self.connect_timeout_s, "connect_timeout_s", 0, 30, "s", lo_open=True)
+        set_(self, "connect_timeout_s", wait)
+        set_(self, "alpha", check_number(self.alpha, "alpha", 0, 1, lo_open=True))
+        set_(self, "beta", check_number(self.beta, "beta", 0, 2))
+        ts = check_number(self.time_scale, "time_scale", 0, 100, lo_open=True)
+        set_(self, "time_scale", ts)
+
+
+def _address(value: object, name: str) -> ipaddress.IPv4Address:
+    try:
+        return ipaddress.IPv4Address(value)  # type: ignore[arg-type]
+    except (ipaddress.AddressValueError, ValueError, TypeError):
+        msg = f"{name} must be an IPv4 address such as 192.168.1.10, got {value!r}"
+        raise ValueError(msg) from None
 
 
 class PoseFilter:
