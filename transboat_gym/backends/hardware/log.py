@@ -13,6 +13,11 @@ Two files per run:
 Each line is written by one ``os.write`` on an ``O_APPEND`` descriptor and flushed (samples are
 also ``fsync``-ed), so a crash can lose at most the line being written; :func:`read_samples`
 drops a torn last line and says so.
+
+A log is never appended to: both files are created exclusively (``O_EXCL``), and a name already
+taken (a fixed ``log:`` path, two runs started within the same second of ``{time}``) gets the
+first free suffix, ``<stem>-2.jsonl``, ``<stem>-3.jsonl``, ...; :attr:`RunLog.path` is the name
+the run got.
 """
 
 from __future__ import annotations
@@ -47,24 +52,52 @@ def _plain(v: Any) -> Any:
     return v
 
 
+MAX_SUFFIX = 10_000
+
+
+def _create_pair(path: Path) -> tuple[Path, int, int]:
+    """Create ``path`` and its events file, both new (``O_EXCL``), or the first free
+    ``<stem>-<k><suffix>`` pair; returns the path taken and the two descriptors."""
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_APPEND
+    for k in range(1, MAX_SUFFIX + 1):
+        p = path if k == 1 else path.with_name(f"{path.stem}-{k}{path.suffix}")
+        try:
+            fd = os.open(p, flags, 0o644)
+        except FileExistsError:
+            continue
+        try:
+            efd = os.open(events_path(p), flags, 0o644)
+        except FileExistsError:  # an events file without its samples: leave it, try the next
+            os.close(fd)
+            p.unlink()
+            continue
+        except BaseException:
+            os.close(fd)
+            p.unlink()
+            raise
+        return p, fd, efd
+    raise FileExistsError(
+        f"run log {path}: this name and {MAX_SUFFIX - 1} numbered variants are taken; "
+        "use {time} in the log path or another folder"
+    )
+
+
 class RunLog:
-    """Append-only run log (thread-safe). ``t`` of each record: seconds since it opened."""
+    """Append-only run log (thread-safe) in files of its own. ``t`` of each record: seconds
+    since it opened. ``path``: the name asked for; :attr:`path` then holds the one taken."""
 
     def __init__(self, path: str | os.PathLike[str], **header: Any) -> None:
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND
-        self._fd = os.open(self.path, flags, 0o644)
-        self._efd = os.open(events_path(self.path), flags, 0o644)
+        asked = Path(path)
+        asked.parent.mkdir(parents=True, exist_ok=True)
+        self.path, self._fd, self._efd = _create_pair(asked)
         # re-entrant: the SIGINT handler logs from the main thread, which it may interrupt
         # inside a write (each line is still one os.write, so lines never interleave)
         self._lock = threading.RLock()
         self.t0 = time.monotonic()
         self._last_t = -1.0
         self.closed = False
-        if os.fstat(self._fd).st_size == 0:
-            head = {"format": HARDWARE_FORMAT, "version": 1, "wall_time": time.time(), **header}
-            self._write(self._fd, head, sync=True)
+        head = {"format": HARDWARE_FORMAT, "version": 1, "wall_time": time.time(), **header}
+        self._write(self._fd, head, sync=True)
 
     def now(self) -> float:
         return time.monotonic() - self.t0
