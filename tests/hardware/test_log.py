@@ -72,6 +72,13 @@ def test_runs_opening_the_same_name_at_once_get_one_file_each(tmp_path):
         assert len(heads) == 1
 
 
+def _generous(cfg: dict) -> dict:
+    """Limits no loaded machine reaches: this test is about the files, not timing."""
+    cfg.update(safety={"step_timeout_s": 1.0, "link_timeout_s": 0.25})
+    cfg["mocap"] = {**cfg["mocap"], "stale_s": 0.5}
+    return cfg
+
+
 def test_two_backends_started_in_the_same_second_write_two_logs(tmp_path):
     need_hw_extra()
     from transboat_gym.backends.base import Command
@@ -80,8 +87,7 @@ def test_two_backends_started_in_the_same_second_write_two_logs(tmp_path):
 
     template = str(tmp_path / "boat-{time}.jsonl")
     with DigitalTwin(time_scale=2.0) as a, DigitalTwin(time_scale=2.0) as b:
-        slow = {"step_timeout_s": 1.0}  # two backends paced by one loop: no step timeout
-        backends = [HardwareBackend(t.config(log=template, safety=slow)) for t in (a, b)]
+        backends = [HardwareBackend(_generous(t.config(log=template))) for t in (a, b)]
         try:
             for be in backends:
                 be.reset()
@@ -98,3 +104,23 @@ def test_two_backends_started_in_the_same_second_write_two_logs(tmp_path):
         samples = read_samples(p)
         assert len(samples) == 12 and samples[0].get("reset") is True
         assert len(read_log(p)["t"]) == 12
+
+
+def _refuse(token: str) -> None:
+    raise AssertionError(f"{token} in the log")
+
+
+def test_a_non_finite_number_is_logged_as_null_never_as_a_nan_token(tmp_path):
+    import json
+
+    log = RunLog(tmp_path / "run.jsonl")
+    log.sample(np.array([np.nan, 0, 0, np.inf, 0, 0]), [0.0, -np.inf, 0.0, 0.0], 0.0)
+    log.event("pose", q=np.array([np.nan, 1.0]))
+    log.close()
+    for p in (log.path, events_path(log.path)):
+        text = p.read_text()
+        assert "NaN" not in text and "Infinity" not in text
+        for line in text.splitlines():  # strict JSON
+            json.loads(line, parse_constant=_refuse)
+    rec = read_samples(log.path)[0]
+    assert rec["x"] is None and rec["u"] is None and rec["f"][1] is None

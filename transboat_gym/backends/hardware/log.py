@@ -12,7 +12,8 @@ Two files per run:
 
 Each line is written by one ``os.write`` on an ``O_APPEND`` descriptor and flushed (samples are
 also ``fsync``-ed), so a crash can lose at most the line being written; :func:`read_samples`
-drops a torn last line and says so.
+drops a torn last line and says so. A non-finite number is written as ``null``, never as the
+``NaN`` token strict JSON readers refuse.
 
 A log is never appended to: both files are created exclusively (``O_EXCL``), and a name already
 taken (a fixed ``log:`` path, two runs started within the same second of ``{time}``) gets the
@@ -23,6 +24,7 @@ the run got.
 from __future__ import annotations
 
 import json
+import math
 import os
 import threading
 import time
@@ -43,10 +45,14 @@ def events_path(path: str | os.PathLike[str]) -> Path:
 
 
 def _plain(v: Any) -> Any:
+    """``v`` as JSON values; a non-finite float becomes ``None`` (JSON has no NaN, and the
+    readers refuse the ``NaN`` token Python would write)."""
     if isinstance(v, np.ndarray):
-        return v.tolist()
+        return _plain(v.tolist())
     if isinstance(v, (np.floating, np.integer, np.bool_)):
-        return v.item()
+        v = v.item()
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
     if isinstance(v, (tuple, list)):
         return [_plain(x) for x in v]
     return v
@@ -103,7 +109,8 @@ class RunLog:
         return time.monotonic() - self.t0
 
     def _write(self, fd: int, obj: dict[str, Any], sync: bool) -> None:
-        line = (json.dumps({k: _plain(v) for k, v in obj.items()}) + "\n").encode()
+        text = json.dumps({k: _plain(v) for k, v in obj.items()}, allow_nan=False)
+        line = (text + "\n").encode()
         with self._lock:
             if self.closed:
                 return

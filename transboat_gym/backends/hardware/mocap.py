@@ -1,5 +1,5 @@
-"""The boat's pose from OptiTrack Motive over NatNet (the ``natnet`` client), and a fake Motive
-server on 127.0.0.1 for tests.
+"""The boat's pose from OptiTrack Motive over NatNet (:class:`~.natnet_link.NatNetLink`, with
+the ``natnet`` package's parsers), and a fake Motive server on 127.0.0.1 for tests.
 
 Frames: Motive streams the rigid body's position and quaternion in its Y-up frame; the
 conversion to our z-down pool frame is :func:`transboat_gym.sysid.motive.planar_state`, the one
@@ -8,11 +8,14 @@ the body's local ``+Z`` axis from ``X`` toward ``Z``). Velocities come from an a
 on ``x, y`` and the unwrapped heading, rotated into the body frame (Eq. 8).
 
 Faults: no valid frame for ``stale_s`` (a frozen stream or a dead network) is ``pose_stale``; a
-frame whose rigid body has ``tracking_valid`` false is ``tracking_lost``.
+frame whose rigid body has ``tracking_valid`` false is ``tracking_lost``. A frame whose pose is
+not finite or impossible (a coordinate beyond 100 m, a quaternion far from unit norm) is
+dropped and counted (:meth:`MocapClient.stats`): the last good pose stands, and only its age
+matters, so one bad frame never poisons the filter and a stream of them is ``pose_stale``.
 
 :class:`FakeMotive` speaks enough NatNet 3.1 (``NAT_CONNECT`` -> ``NAT_SERVERINFO``, then
-``NAT_FRAMEOFDATA`` with one rigid body) for the real ``natnet.NatNetClient`` to parse it:
-unicast, to the address the client's connect and keep-alives come from.
+``NAT_FRAMEOFDATA`` with one rigid body) for the ``natnet`` parsers: unicast, to the address
+the client's connect and keep-alives come from, from its command port.
 """
 
 from __future__ import annotations
@@ -129,7 +132,7 @@ class MocapClient:
     def __init__(
         self, config: MocapConfig, on_pose: Callable[[float, np.ndarray], None] | None = None
     ) -> None:
-        import natnet  # the hw extra
+        from .natnet_link import NatNetLink
 
         self.config = config
         self._filter = PoseFilter(config.alpha, config.beta)
@@ -139,23 +142,27 @@ class MocapClient:
         self.t_valid = -math.inf
         self.tracking_valid = True
         self.frames = 0
-        self._client = natnet.NatNetClient(
-            server_ip_address=config.server,
-            local_ip_address=config.local,
-            multicast_address=config.multicast or "239.255.42.99",
-            command_port=config.command_port,
-            data_port=config.data_port,
-            use_multicast=config.multicast is not None,
-        )
-        self._client.on_data_frame_received_event.handlers.append(self._frame)
+        self.bad_poses = 0  # frames of our body with a non-finite or impossible pose: dropped
         try:
-            self._client.connect(timeout=config.connect_timeout_s)
+            self._link = NatNetLink(config, self._frame)
         except TimeoutError:
             raise TimeoutError(
                 f"no NatNet server answered at {config.server}:{config.command_port} within "
                 f"{config.connect_timeout_s} s (is Motive streaming?)"
             ) from None
-        self._client.run_async()
+
+    @property
+    def local_addresses(self) -> list[tuple[str, int]]:
+        """Where the NatNet sockets are bound: ``[command, data]``."""
+        return self._link.local_addresses
+
+    def stats(self) -> dict[str, int]:
+        """Frame counts: ``frames`` (of our rigid body), ``bad_poses`` (non-finite or
+        impossible, dropped), and the datagrams dropped by the link: ``foreign`` (not from
+        Motive), ``malformed`` (did not parse), ``errors`` (the handler raised)."""
+        with self._lock:
+            counts = {"frames": self.frames, "bad_poses": self.bad_poses}
+        return {**counts, **self._link.counts}
 
     def _frame(self, frame: object) -> None:
         now = time.monotonic()
@@ -165,6 +172,9 @@ class MocapClient:
             with self._lock:
                 self.frames += 1
                 valid = rb.tracking_valid is not False
+                if valid and not _plausible(rb.pos, rb.rot):
+                    self.bad_poses += 1  # the last good pose stands; its age trips pose_stale
+                    return
                 self.tracking_valid = valid
                 if not valid:
                     return
@@ -196,7 +206,23 @@ class MocapClient:
             return None if self.q is None else self.q.copy()
 
     def close(self) -> None:
-        self._client.shutdown()
+        self._link.close()
+
+
+MAX_POSITION_M = 100.0  # far beyond any capture volume: a larger coordinate is garbage
+
+
+def _plausible(pos: object, rot: object) -> bool:
+    """A position of 3 finite coordinates within ``MAX_POSITION_M`` and a finite quaternion of
+    4 components with a norm near 1 (Motive sends unit quaternions)."""
+    try:
+        p = np.asarray(pos, dtype=np.float64)
+        r = np.asarray(rot, dtype=np.float64)
+    except (TypeError, ValueError):
+        return False
+    if p.shape != (3,) or r.shape != (4,) or not (np.isfinite(p).all() and np.isfinite(r).all()):
+        return False
+    return bool(np.abs(p).max() <= MAX_POSITION_M and abs(np.linalg.norm(r) - 1.0) < 0.1)
 
 
 class FakeMotive:
@@ -252,6 +278,20 @@ class FakeMotive:
         body += struct.pack("<I", 0)  # devices
         body += struct.pack("<IIdQQQH", 0, 0, time.monotonic(), 0, 0, 0, 0)  # suffix
         return self._packet(NAT_FRAMEOFDATA, body)
+
+    @property
+    def client(self) -> tuple[str, int] | None:
+        """The client's address the frames go to (``None`` before it connected)."""
+        return self._client
+
+    def frame_bytes(self, x: float, y: float, psi: float) -> bytes:
+        """The next ``NAT_FRAMEOFDATA`` packet for this pose (what the stream sends)."""
+        return self._data_frame(x, y, psi)
+
+    def send_raw(self, data: bytes) -> None:
+        """Send ``data`` to the client from this server's socket (tests: garbled packets)."""
+        if self._client is not None:
+            self._sock.sendto(data, self._client)
 
     def _run(self) -> None:
         next_t = time.monotonic()

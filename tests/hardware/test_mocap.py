@@ -1,0 +1,144 @@
+"""Pose frames from Motive under faults and hostile input (issue 15): a non-finite pose, a
+malformed packet, a frame forged by another host, the interface the sockets bind to. Real UDP
+on 127.0.0.1; every wait has a deadline."""
+
+from __future__ import annotations
+
+import math
+import socket
+import struct
+
+import numpy as np
+import pytest
+
+from .conftest import need_hw_extra, wait_for
+
+need_hw_extra()
+from transboat_gym.backends.hardware.mocap import FakeMotive, MocapClient  # noqa: E402
+
+pytestmark = pytest.mark.timeout(60)
+POSE = (0.5, -0.25, 0.2)
+
+
+@pytest.fixture
+def motive():
+    pose = {"value": POSE}
+    srv = FakeMotive(lambda: pose["value"], rate_hz=100)
+    client = MocapClient(srv.config())
+    try:
+        assert wait_for(lambda: client.frames > 5 and srv.client is not None, 10.0)
+        yield srv, client, pose
+    finally:
+        client.close()
+        srv.close()
+
+
+def _frames_go_on(client: MocapClient, more: int = 10) -> bool:
+    n = client.frames
+    return wait_for(lambda: client.frames >= n + more, 10.0)
+
+
+@pytest.mark.parametrize("bad", [(math.nan, 0.0, 0.0), (0.0, math.inf, 0.0), (0.0, 0.0, math.nan)])
+def test_a_non_finite_pose_frame_is_dropped_and_the_pose_stays_good(motive, bad):
+    srv, client, _ = motive
+    srv.send_raw(srv.frame_bytes(*bad))
+    assert wait_for(lambda: client.stats()["bad_poses"] >= 1, 10.0)
+    assert _frames_go_on(client)
+    q = client.latest()
+    assert np.isfinite(q).all() and np.allclose(q[:3], POSE, atol=1e-5)
+    assert client.fault() is None  # the stream goes on: no fault, the filter is not poisoned
+
+
+def test_a_stream_of_non_finite_poses_is_pose_stale_not_nan(motive):
+    _, client, pose = motive
+    pose["value"] = (math.nan, math.nan, math.nan)
+    assert wait_for(lambda: (client.fault() or ("",))[0] == "pose_stale", 10.0)
+    assert np.isfinite(client.latest()).all()
+    pose["value"] = POSE  # Motive recovers: so does the pose
+    assert wait_for(lambda: client.fault() is None, 10.0)
+    assert np.allclose(client.latest()[:3], POSE, atol=1e-5)
+
+
+def _garbage(srv: FakeMotive) -> list[bytes]:
+    good = srv.frame_bytes(*POSE)
+    wrong_size = good[:2] + struct.pack("<H", len(good)) + good[4:]
+    short_body = struct.pack("<HH", 7, len(good) - 4 - 30) + good[4:-30]  # says it is short
+    return [
+        b"",
+        b"\x07",
+        good[:30],  # truncated
+        wrong_size,
+        short_body,
+        struct.pack("<HH", 7, 8) + b"\xff" * 8,  # a frame claiming 2**32 - 1 marker sets
+        struct.pack("<HH", 1, 3) + b"\xff\xfe\xfd",  # a server info that does not parse
+        bytes(range(256)) * 4,
+    ]
+
+
+def test_malformed_packets_are_counted_and_the_receive_thread_survives(motive):
+    srv, client, _ = motive
+    junk = _garbage(srv)
+    for data in junk:
+        srv.send_raw(data)
+    assert wait_for(lambda: client.stats()["malformed"] >= len(junk) - 1, 10.0)
+    assert _frames_go_on(client, 20)  # still receiving
+    assert client.fault() is None and np.allclose(client.latest()[:3], POSE, atol=1e-5)
+
+
+def test_a_pose_forged_by_another_host_is_dropped(motive):
+    srv, client, _ = motive
+    attacker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    attacker.bind(("127.0.0.1", 0))  # same machine, another port: not Motive
+    try:
+        forged = srv.frame_bytes(2.9, 2.9, 0.0)  # into the geofence
+        for _ in range(50):
+            for addr in client.local_addresses:
+                attacker.sendto(forged, ("127.0.0.1", addr[1]))
+        assert wait_for(lambda: client.stats()["foreign"] >= 50, 10.0)
+        assert _frames_go_on(client)
+        assert np.allclose(client.latest()[:3], POSE, atol=1e-5)
+    finally:
+        attacker.close()
+
+
+def test_the_sockets_bind_to_the_configured_interface_only():
+    srv = FakeMotive(lambda: POSE, rate_hz=100)
+    try:
+        client = MocapClient(srv.config())
+        try:
+            assert [a for a, _ in client.local_addresses] == ["127.0.0.1", "127.0.0.1"]
+        finally:
+            client.close()
+    finally:
+        srv.close()
+
+
+def test_a_nan_frame_mid_run_neither_stops_the_boat_nor_reaches_the_log(tmp_path):
+    import transboat_gym  # noqa: F401  (registers the ids)
+    from transboat_gym.backends import make_hardware_env
+    from transboat_gym.backends.hardware.twin import DigitalTwin
+    from transboat_gym.sysid.logs import read_log
+
+    log = tmp_path / "run.jsonl"
+    with DigitalTwin(time_scale=2.0) as twin:
+        cfg = twin.config(log=log)  # generous limits: this test is about the pose, not timing
+        cfg.update(safety={"step_timeout_s": 1.0, "link_timeout_s": 0.25})
+        cfg["mocap"] = {**cfg["mocap"], "stale_s": 0.5}
+        env = make_hardware_env("TransBoat/Tracking-v0", cfg, reset_noise_m=0.0)
+        try:
+            env.reset(seed=0)
+            a = np.zeros(env.action_space.shape, dtype=np.float32)
+            for k in range(12):
+                if k == 3:
+                    twin.motive.send_raw(twin.motive.frame_bytes(math.nan, 0.0, math.nan))
+                info = env.step(a)[-1]
+                assert np.isfinite(info["q"]).all()
+            env.reset(seed=1)  # re-arms: the pose was never poisoned
+            env.step(a)
+            backend = env.get_wrapper_attr("backend")
+            assert backend.mocap.stats()["bad_poses"] >= 1
+        finally:
+            env.close()
+    text = log.read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    assert len(read_log(log)["t"]) == 15  # 2 resets, 13 steps
