@@ -85,7 +85,7 @@ def test_garbage_and_bad_crc_are_counted_not_acknowledged(board):
 
 def test_magnet_ack_retry_and_failure():
     em = MagnetEmulator()
-    c = MagnetClient("127.0.0.1", em.port, timeout_s=0.05, retries=3)
+    c = MagnetClient("127.0.0.1", em.port, key=em.key.encode(), timeout_s=0.05, retries=3)
     try:
         assert c.set(True) == 1 and em.on
         em.drop = 2

@@ -24,7 +24,7 @@ import numpy as np
 from ...dynamics import propulsion
 from ...validation import check_dt
 from ..base import Command, Observation, Pacer
-from .config import HardwareConfig, load_config
+from .config import HardwareConfig, check_magnet_budget, load_config
 from .emulator import NEUTRAL_US
 from .link import BoardLink
 from .log import RunLog
@@ -74,13 +74,15 @@ class HardwareBackend:
             self.magnet = None
             if cfg.magnet is not None:
                 m = cfg.magnet
-                self.magnet = self._open(
-                    MagnetClient(m.host, m.port, timeout_s=m.timeout_s, retries=m.retries)
-                )
+                self.magnet = self._open(MagnetClient(
+                    m.host, m.port, key=m.secret(), timeout_s=m.timeout_s, retries=m.retries
+                ))  # fmt: skip
             sc = cfg.safety
             step_timeout = sc.step_timeout_s
             if step_timeout is None:
                 step_timeout = max(3.0 * self.dt / self.time_scale, 0.1)
+            if cfg.magnet is not None:
+                check_magnet_budget(cfg.magnet, step_timeout)  # a dead magnet: magnet fault
             self.supervisor = Supervisor(
                 self.thrusters, self.servos, rate_hz=sc.sender_rate_hz,
                 step_timeout_s=step_timeout, link_timeout_s=sc.link_timeout_s,

@@ -1,74 +1,160 @@
-"""The docking magnet behind the ESP8266, over UDP: on/off with acknowledgement and retry.
+"""The docking magnet behind the ESP8266, over UDP: authenticated on/off, acknowledged, retried.
 
-Request ``MAGNET <seq> <0|1>`` (ASCII, one datagram); the ESP8266 switches and answers
-``ACK <seq> <0|1>`` with the state it now holds. A request not acknowledged within
-``timeout_s`` is sent again, up to ``retries`` times; then :class:`MagnetError`. Stale or
-foreign answers (another ``seq``) are ignored. :class:`MagnetEmulator` is that ESP8266 on
-127.0.0.1 for tests (``drop`` loses the next requests, ``mute`` all of them).
+Request ``MAGNET <counter> <0|1> <mac>`` (ASCII, one datagram); the ESP8266 checks the MAC,
+refuses a counter not above the last one it accepted (a replay), switches and answers
+``ACK <counter> <0|1> <mac>`` with the state it now holds. ``mac``: the lowercase hex
+HMAC-SHA256, under the shared key, of the text before it (``"MAGNET <counter> <0|1>"``,
+``"ACK <counter> <0|1>"``). ``counter``: a decimal u64, the host's wall clock in microseconds at
+the first command and one more than the last at least, so it grows across runs of the host too.
+
+:class:`MagnetClient` sends to the configured board only and takes datagrams from it only (a
+connected socket); an answer counts only with a valid MAC, the counter of one of this
+command's tries and the state asked for. A request is sent again after ``timeout_s``, up to
+``retries`` times; try ``k`` waits until ``k * timeout_s`` after the first was sent, ends fixed
+in advance that no stream of junk extends, so the whole takes ``timeout_s * (retries + 1)`` at
+most; then :class:`MagnetError`. :class:`MagnetEmulator` is that ESP8266 on 127.0.0.1
+for tests (``drop`` loses the next requests, ``mute`` all of them). Wire format and key
+handling: ``docs/hardware-protocol.md``.
 """
 
 from __future__ import annotations
 
+import hashlib
+import hmac
+import secrets
 import socket
 import threading
+import time
 
-__all__ = ["MagnetClient", "MagnetEmulator", "MagnetError"]
+__all__ = ["MagnetClient", "MagnetEmulator", "MagnetError", "sign", "signed", "verify"]
+
+MAX_COUNTER = 2**64 - 1
 
 
 class MagnetError(RuntimeError):
     """The magnet did not acknowledge; the message says how often it was asked."""
 
 
+def sign(key: bytes, text: str) -> str:
+    """The hex HMAC-SHA256 of ``text`` (ASCII) under ``key``."""
+    return hmac.new(key, text.encode("ascii"), hashlib.sha256).hexdigest()
+
+
+def signed(key: bytes, kind: str, counter: int, state: int) -> bytes:
+    """The datagram ``<kind> <counter> <state> <mac>`` (``kind``: ``MAGNET`` or ``ACK``)."""
+    text = f"{kind} {counter} {state}"
+    return f"{text} {sign(key, text)}".encode("ascii")
+
+
+def verify(key: bytes, kind: str, data: bytes) -> tuple[int, int] | None:
+    """``(counter, state)`` of a well-formed datagram of ``kind`` with a valid MAC, else
+    ``None`` (malformed, another kind, a wrong MAC: compared in constant time)."""
+    try:
+        parts = data.decode("ascii").split(" ")
+    except UnicodeDecodeError:
+        return None
+    if len(parts) != 4 or parts[0] != kind or parts[2] not in ("0", "1"):
+        return None
+    if not (parts[1].isdigit() and len(parts[1]) <= 20 and int(parts[1]) <= MAX_COUNTER):
+        return None
+    if not hmac.compare_digest(parts[3], sign(key, " ".join(parts[:3]))):
+        return None
+    return int(parts[1]), int(parts[2])
+
+
 class MagnetClient:
-    def __init__(self, host: str, port: int, *, timeout_s: float = 0.05, retries: int = 3) -> None:
-        self.addr = (host, int(port))
+    """The magnet at ``host:port``; ``key``: the ESP8266's HMAC key (bytes, >= 16)."""
+
+    def __init__(
+        self,
+        host: str,
+        port: int,
+        *,
+        key: bytes,
+        timeout_s: float = 0.05,
+        retries: int = 3,
+    ) -> None:
+        if not isinstance(key, bytes) or len(key) < 16:
+            raise ValueError("MagnetClient: key must be at least 16 bytes (the ESP8266's key)")
+        self._key = key
         self.timeout_s, self.retries = float(timeout_s), int(retries)
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._sock.settimeout(self.timeout_s)
-        self._seq = 0
+        self._sock.connect((host, int(port)))  # the kernel drops datagrams from anyone else
+        self.addr = self._sock.getpeername()
+        self._counter = 0
         self.state: bool | None = None
         self.attempts = 0
+        self.dropped = {"foreign": 0, "invalid": 0, "stale": 0}  # answers not taken, by why
+
+    @property
+    def counter(self) -> int:
+        """The counter of the last request sent (0 before the first)."""
+        return self._counter
+
+    def _next_counter(self) -> int:
+        self._counter = max(self._counter + 1, time.time_ns() // 1000)
+        return self._counter
 
     def set(self, on: bool) -> int:
-        """Switch the magnet; returns the attempts it took. :class:`MagnetError` if none was
-        acknowledged."""
-        self._seq = (self._seq + 1) % 65536
-        want = f"{int(bool(on))}"
-        msg = f"MAGNET {self._seq} {want}".encode()
-        for attempt in range(1, self.retries + 2):
+        """Switch the magnet; returns the tries it took. :class:`MagnetError` if none was
+        acknowledged within ``timeout_s * (retries + 1)``."""
+        want = int(bool(on))
+        start = time.monotonic()
+        sent: set[int] = set()
+        for tries in range(1, self.retries + 2):
             self.attempts += 1
+            counter = self._next_counter()
+            sent.add(counter)
             try:
-                self._sock.sendto(msg, self.addr)
+                self._sock.send(signed(self._key, "MAGNET", counter, want))
             except OSError as e:
                 raise MagnetError(f"magnet at {self.addr}: send failed ({e})") from None
-            if self._wait_ack(want):
+            # try k waits until start + k * timeout_s: fixed ends, which nothing received moves
+            if self._wait_ack(sent, want, start + tries * self.timeout_s):
                 self.state = bool(on)
-                return attempt
+                return tries
         raise MagnetError(
             f"magnet at {self.addr[0]}:{self.addr[1]} did not acknowledge "
             f"{'on' if on else 'off'} after {self.retries + 1} tries of {self.timeout_s} s"
         )
 
-    def _wait_ack(self, want: str) -> bool:
+    def _wait_ack(self, sent: set[int], want: int, deadline: float) -> bool:
+        """Wait until ``deadline`` for a valid answer to one of the counters ``sent``; junk,
+        foreign or stale datagrams are dropped and do not extend the wait."""
         while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            self._sock.settimeout(left)
             try:
-                data, _ = self._sock.recvfrom(256)
+                data, addr = self._sock.recvfrom(256)
             except TimeoutError:
                 return False
-            except OSError:
-                return False
-            parts = data.decode("ascii", "replace").split()
-            if len(parts) == 3 and parts[0] == "ACK" and parts[1] == str(self._seq):
-                return parts[2] == want
+            except OSError:  # an ICMP "port unreachable" from an earlier send: wait on
+                continue
+            if addr != self.addr:
+                self.dropped["foreign"] += 1
+                continue
+            ack = verify(self._key, "ACK", data)
+            if ack is None:
+                self.dropped["invalid"] += 1
+            elif ack[0] not in sent:
+                self.dropped["stale"] += 1
+            else:
+                return ack[1] == want
 
     def close(self) -> None:
         self._sock.close()
 
 
 class MagnetEmulator:
-    """The ESP8266's UDP service on ``127.0.0.1:<port>``."""
+    """The ESP8266's UDP service on ``127.0.0.1:<port>``: checks the MAC under ``key`` (a
+    random one by default) and refuses replays. ``refused``: requests refused (malformed,
+    unauthenticated, replayed)."""
 
-    def __init__(self) -> None:
+    def __init__(self, key: str | None = None) -> None:
+        self.key = key if key is not None else secrets.token_hex(16)
+        self._key = self.key.encode("utf-8")
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.bind(("127.0.0.1", 0))
         self._sock.settimeout(0.05)
@@ -77,6 +163,8 @@ class MagnetEmulator:
         self.drop = 0
         self.mute = False
         self.requests = 0
+        self.refused = 0
+        self.last_counter = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="magnet-emulator", daemon=True)
         self._thread.start()
@@ -90,16 +178,18 @@ class MagnetEmulator:
             except OSError:
                 return
             self.requests += 1
-            parts = data.decode("ascii", "replace").split()
-            if len(parts) != 3 or parts[0] != "MAGNET" or parts[2] not in ("0", "1"):
-                continue
             if self.mute:
                 continue
-            if self.drop > 0:
+            if self.drop > 0:  # lost on the way: never reached the board
                 self.drop -= 1
                 continue
-            self.on = parts[2] == "1"
-            self._sock.sendto(f"ACK {parts[1]} {parts[2]}".encode(), addr)
+            req = verify(self._key, "MAGNET", data)
+            if req is None or req[0] <= self.last_counter:
+                self.refused += 1
+                continue
+            self.last_counter = req[0]
+            self.on = req[1] == 1
+            self._sock.sendto(signed(self._key, "ACK", req[0], req[1]), addr)
 
     def close(self) -> None:
         self._stop.set()

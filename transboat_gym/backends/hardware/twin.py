@@ -87,8 +87,10 @@ class DigitalTwin:
             "thrusters": {"url": self.thruster_board.port},
             "servos": {"url": self.servo_board.port},
             "mocap": {**self.motive.config().__dict__, "stale_s": 0.1},
-            "magnet": None if self.magnet is None else {"host": "127.0.0.1",
-                                                          "port": self.magnet.port},
+            "magnet": None if self.magnet is None else {
+                "host": "127.0.0.1", "port": self.magnet.port, "key": self.magnet.key,
+                "timeout_s": 0.03, "retries": 1,  # 60 ms: inside 2/3 of the shortest step timeout
+            },
             "servo_deg": self.servo_deg,
             "log": None if log is None else str(log),
             "time_scale": self.time_scale,
