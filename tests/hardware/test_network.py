@@ -215,3 +215,11 @@ def test_magnet_tries_that_outlast_the_step_timeout_are_refused_at_start():
         cfg["magnet"] = {**cfg["magnet"], "timeout_s": 0.05, "retries": 3}  # 0.2 s
         with pytest.raises(ValueError, match=r"2/3 of safety\.step_timeout_s"):
             make_hardware_env("TransBoat/Docking-v0", cfg)
+
+
+def test_the_signed_request_matches_the_protocol_doc_vector():
+    want = b"MAGNET 1 1 b553003e9864279fe762798f99ddb28e2a4a4615c08833c4373d793f8724fe02"
+    assert mg.signed(b"0123456789abcdef", "MAGNET", 1, 1) == want
+    assert mg.verify(b"0123456789abcdef", "MAGNET", want) == (1, 1)
+    assert mg.verify(b"0123456789abcdef", "ACK", want) is None  # a request is not an answer
+    assert mg.verify(b"0123456789abcdeF", "MAGNET", want) is None
