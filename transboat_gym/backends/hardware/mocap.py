@@ -216,13 +216,14 @@ def _plausible(pos: object, rot: object) -> bool:
     """A position of 3 finite coordinates within ``MAX_POSITION_M`` and a finite quaternion of
     4 components with a norm near 1 (Motive sends unit quaternions)."""
     try:
-        p = np.asarray(pos, dtype=np.float64)
-        r = np.asarray(rot, dtype=np.float64)
+        p = [float(a) for a in pos]  # type: ignore[attr-defined]
+        r = [float(a) for a in rot]  # type: ignore[attr-defined]
     except (TypeError, ValueError):
         return False
-    if p.shape != (3,) or r.shape != (4,) or not (np.isfinite(p).all() and np.isfinite(r).all()):
+    if len(p) != 3 or len(r) != 4 or not all(map(math.isfinite, p + r)):
         return False
-    return bool(np.abs(p).max() <= MAX_POSITION_M and abs(np.linalg.norm(r) - 1.0) < 0.1)
+    norm = math.sqrt(sum(a * a for a in r))
+    return max(map(abs, p)) <= MAX_POSITION_M and abs(norm - 1.0) < 0.1
 
 
 class FakeMotive:
