@@ -142,3 +142,26 @@ def test_a_nan_frame_mid_run_neither_stops_the_boat_nor_reaches_the_log(tmp_path
     text = log.read_text()
     assert "NaN" not in text and "Infinity" not in text
     assert len(read_log(log)["t"]) == 15  # 2 resets, 13 steps
+
+
+def test_in_multicast_the_data_socket_binds_to_the_group_not_every_interface():
+    from dataclasses import replace
+
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()
+    srv = FakeMotive(lambda: POSE, rate_hz=100)
+    try:
+        cfg = replace(srv.config(), multicast="239.255.42.99", data_port=port)
+        client = MocapClient(cfg)
+        try:
+            assert client.local_addresses == [
+                ("127.0.0.1", client.local_addresses[0][1]),
+                ("239.255.42.99", port),
+            ]
+            assert wait_for(lambda: client.frames > 5, 10.0)  # the server's answers still come
+        finally:
+            client.close()
+    finally:
+        srv.close()
