@@ -223,3 +223,8 @@ def test_the_signed_request_matches_the_protocol_doc_vector():
     assert mg.verify(b"0123456789abcdef", "MAGNET", want) == (1, 1)
     assert mg.verify(b"0123456789abcdef", "ACK", want) is None  # a request is not an answer
     assert mg.verify(b"0123456789abcdeF", "MAGNET", want) is None
+
+
+def test_a_magnet_host_that_does_not_resolve_is_a_magnet_error():
+    with pytest.raises(MagnetError, match=r"no-such-host\.invalid:4210: cannot reach it"):
+        MagnetClient("no-such-host.invalid", 4210, key=b"k" * 16)

@@ -79,7 +79,11 @@ class MagnetClient:
         self._key = key
         self.timeout_s, self.retries = float(timeout_s), int(retries)
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._sock.connect((host, int(port)))  # the kernel drops datagrams from anyone else
+        try:
+            self._sock.connect((host, int(port)))  # the kernel drops datagrams from anyone else
+        except OSError as e:  # a name that does not resolve, a network that is not there
+            self._sock.close()
+            raise MagnetError(f"magnet at {host}:{port}: cannot reach it ({e})") from None
         self.addr = self._sock.getpeername()
         self._counter = 0
         self.state: bool | None = None

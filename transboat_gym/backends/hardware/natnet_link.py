@@ -92,14 +92,12 @@ class NatNetLink:
 
     def _connect(self, timeout_s: float) -> None:
         deadline = time.monotonic() + timeout_s
-        self._send(NAT_CONNECT, "Ping")
         while self.server_info is None:
             left = deadline - time.monotonic()
             if left <= 0:
                 raise TimeoutError(f"no NAT_SERVERINFO within {timeout_s} s")
+            self._send(NAT_CONNECT, "Ping")  # again every KEEPALIVE_S: a lost one is no matter
             self._poll(min(left, KEEPALIVE_S))
-            if self.config.multicast is None and self.server_info is None:
-                self._send(NAT_KEEPALIVE)
 
     def _poll(self, timeout_s: float) -> None:
         """Wait up to ``timeout_s`` for datagrams and handle every one that is there."""
