@@ -25,6 +25,7 @@ __all__ = [
     "check_finite",
     "check_in_range",
     "check_last_axis",
+    "check_number",
     "check_positive",
     "check_positive_int",
     "decode_text",
@@ -190,3 +191,32 @@ def read_text_file(path: str | os.PathLike[str], what: str, expected: str) -> st
     failure is a ``ValueError`` naming ``what``, the file and ``expected``: missing, a
     directory, unreadable (:func:`read_file_bytes`) or not UTF-8 (:func:`decode_text`)."""
     return decode_text(read_file_bytes(path, what, expected), path, what, expected)
+
+
+def check_number(
+    value: Any,
+    name: str,
+    lo: float,
+    hi: float,
+    unit: str = "",
+    *,
+    integer: bool = False,
+    lo_open: bool = False,
+) -> Any:
+    """A real number (an int if ``integer``) in ``[lo, hi]`` (``(lo, hi]`` if ``lo_open``), or a
+    ``ValueError`` naming ``name``, the allowed range with its ``unit`` and the value given.
+
+    Strictly typed, for settings read from files: a string (``"0.6"``), a bool, NaN or inf is
+    refused rather than converted; ``integer`` refuses ``2.5`` and ``2.0`` alike."""
+    kind = "an integer" if integer else "a number"
+    interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
+    ok_type = (int, np.integer) if integer else (int, float, np.integer, np.floating)
+    ok = not isinstance(value, bool) and isinstance(value, ok_type)
+    if ok:
+        v = float(value)
+        ok = math.isfinite(v) and (lo < v if lo_open else lo <= v) and v <= hi
+    if not ok:
+        raise ValueError(
+            f"{name} must be {kind} in {interval}, got {value!r} ({type(value).__name__})"
+        )
+    return int(value) if integer else float(value)

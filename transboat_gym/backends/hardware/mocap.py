@@ -1,5 +1,5 @@
-"""The boat's pose from OptiTrack Motive over NatNet (the ``natnet`` client), and a fake Motive
-server on 127.0.0.1 for tests.
+"""The boat's pose from OptiTrack Motive over NatNet (:class:`~.natnet_link.NatNetLink`, with
+the ``natnet`` package's parsers), and a fake Motive server on 127.0.0.1 for tests.
 
 Frames: Motive streams the rigid body's position and quaternion in its Y-up frame; the
 conversion to our z-down pool frame is :func:`transboat_gym.sysid.motive.planar_state`, the one
@@ -8,15 +8,19 @@ the body's local ``+Z`` axis from ``X`` toward ``Z``). Velocities come from an a
 on ``x, y`` and the unwrapped heading, rotated into the body frame (Eq. 8).
 
 Faults: no valid frame for ``stale_s`` (a frozen stream or a dead network) is ``pose_stale``; a
-frame whose rigid body has ``tracking_valid`` false is ``tracking_lost``.
+frame whose rigid body has ``tracking_valid`` false is ``tracking_lost``. A frame whose pose is
+not finite or impossible (a coordinate beyond 100 m, a quaternion far from unit norm) is
+dropped and counted (:meth:`MocapClient.stats`): the last good pose stands, and only its age
+matters, so one bad frame never poisons the filter and a stream of them is ``pose_stale``.
 
 :class:`FakeMotive` speaks enough NatNet 3.1 (``NAT_CONNECT`` -> ``NAT_SERVERINFO``, then
-``NAT_FRAMEOFDATA`` with one rigid body) for the real ``natnet.NatNetClient`` to parse it:
-unicast, to the address the client's connect and keep-alives come from.
+``NAT_FRAMEOFDATA`` with one rigid body) for the ``natnet`` parsers: unicast, to the address
+the client's connect and keep-alives come from, from its command port.
 """
 
 from __future__ import annotations
 
+import ipaddress
 import math
 import socket
 import struct
@@ -28,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...sysid.motive import planar_state
+from ...validation import check_number
 
 __all__ = ["FakeMotive", "MocapClient", "MocapConfig", "PoseFilter", "pose_to_motive"]
 
@@ -50,6 +55,35 @@ class MocapConfig:
     alpha: float = 0.5
     beta: float = 0.1
     time_scale: float = 1.0  # > 1 only in the digital twin: the pose's clock runs this much faster
+
+    def __post_init__(self) -> None:
+        _address(self.server, "server")
+        _address(self.local, "local")
+        if self.multicast is not None and not _address(self.multicast, "multicast").is_multicast:
+            raise ValueError(
+                f"multicast must be a multicast group (224.0.0.0/4) or null for unicast, "
+                f"got {self.multicast!r}"
+            )
+        set_ = object.__setattr__
+        for name in ("command_port", "data_port"):
+            set_(self, name, check_number(getattr(self, name), name, 1, 65535, integer=True))
+        set_(self, "rigid_body_id", check_number(self.rigid_body_id, "rigid_body_id", 0,
+                                                 2**31 - 1, integer=True))  # fmt: skip
+        set_(self, "stale_s", check_number(self.stale_s, "stale_s", 0, 0.5, "s", lo_open=True))
+        wait = check_number(self.connect_timeout_s, "connect_timeout_s", 0, 30, "s", lo_open=True)
+        set_(self, "connect_timeout_s", wait)
+        set_(self, "alpha", check_number(self.alpha, "alpha", 0, 1, lo_open=True))
+        set_(self, "beta", check_number(self.beta, "beta", 0, 2))
+        ts = check_number(self.time_scale, "time_scale", 0, 100, lo_open=True)
+        set_(self, "time_scale", ts)
+
+
+def _address(value: object, name: str) -> ipaddress.IPv4Address:
+    try:
+        return ipaddress.IPv4Address(value)  # type: ignore[arg-type]
+    except (ipaddress.AddressValueError, ValueError, TypeError):
+        msg = f"{name} must be an IPv4 address such as 192.168.1.10, got {value!r}"
+        raise ValueError(msg) from None
 
 
 class PoseFilter:
@@ -98,7 +132,7 @@ class MocapClient:
     def __init__(
         self, config: MocapConfig, on_pose: Callable[[float, np.ndarray], None] | None = None
     ) -> None:
-        import natnet  # the hw extra
+        from .natnet_link import NatNetLink
 
         self.config = config
         self._filter = PoseFilter(config.alpha, config.beta)
@@ -108,23 +142,27 @@ class MocapClient:
         self.t_valid = -math.inf
         self.tracking_valid = True
         self.frames = 0
-        self._client = natnet.NatNetClient(
-            server_ip_address=config.server,
-            local_ip_address=config.local,
-            multicast_address=config.multicast or "239.255.42.99",
-            command_port=config.command_port,
-            data_port=config.data_port,
-            use_multicast=config.multicast is not None,
-        )
-        self._client.on_data_frame_received_event.handlers.append(self._frame)
+        self.bad_poses = 0  # frames of our body with a non-finite or impossible pose: dropped
         try:
-            self._client.connect(timeout=config.connect_timeout_s)
+            self._link = NatNetLink(config, self._frame)
         except TimeoutError:
             raise TimeoutError(
                 f"no NatNet server answered at {config.server}:{config.command_port} within "
                 f"{config.connect_timeout_s} s (is Motive streaming?)"
             ) from None
-        self._client.run_async()
+
+    @property
+    def local_addresses(self) -> list[tuple[str, int]]:
+        """Where the NatNet sockets are bound: ``[command, data]``."""
+        return self._link.local_addresses
+
+    def stats(self) -> dict[str, int]:
+        """Frame counts: ``frames`` (of our rigid body), ``bad_poses`` (non-finite or
+        impossible, dropped), and the datagrams dropped by the link: ``foreign`` (not from
+        Motive), ``malformed`` (did not parse), ``errors`` (the handler raised)."""
+        with self._lock:
+            counts = {"frames": self.frames, "bad_poses": self.bad_poses}
+        return {**counts, **self._link.counts}
 
     def _frame(self, frame: object) -> None:
         now = time.monotonic()
@@ -134,6 +172,9 @@ class MocapClient:
             with self._lock:
                 self.frames += 1
                 valid = rb.tracking_valid is not False
+                if valid and not _plausible(rb.pos, rb.rot):
+                    self.bad_poses += 1  # the last good pose stands; its age trips pose_stale
+                    return
                 self.tracking_valid = valid
                 if not valid:
                     return
@@ -165,7 +206,24 @@ class MocapClient:
             return None if self.q is None else self.q.copy()
 
     def close(self) -> None:
-        self._client.shutdown()
+        self._link.close()
+
+
+MAX_POSITION_M = 100.0  # far beyond any capture volume: a larger coordinate is garbage
+
+
+def _plausible(pos: object, rot: object) -> bool:
+    """A position of 3 finite coordinates within ``MAX_POSITION_M`` and a finite quaternion of
+    4 components with a norm near 1 (Motive sends unit quaternions)."""
+    try:
+        p = [float(a) for a in pos]  # type: ignore[attr-defined]
+        r = [float(a) for a in rot]  # type: ignore[attr-defined]
+    except (TypeError, ValueError):
+        return False
+    if len(p) != 3 or len(r) != 4 or not all(map(math.isfinite, p + r)):
+        return False
+    norm = math.sqrt(sum(a * a for a in r))
+    return max(map(abs, p)) <= MAX_POSITION_M and abs(norm - 1.0) < 0.1
 
 
 class FakeMotive:
@@ -221,6 +279,20 @@ class FakeMotive:
         body += struct.pack("<I", 0)  # devices
         body += struct.pack("<IIdQQQH", 0, 0, time.monotonic(), 0, 0, 0, 0)  # suffix
         return self._packet(NAT_FRAMEOFDATA, body)
+
+    @property
+    def client(self) -> tuple[str, int] | None:
+        """The client's address the frames go to (``None`` before it connected)."""
+        return self._client
+
+    def frame_bytes(self, x: float, y: float, psi: float) -> bytes:
+        """The next ``NAT_FRAMEOFDATA`` packet for this pose (what the stream sends)."""
+        return self._data_frame(x, y, psi)
+
+    def send_raw(self, data: bytes) -> None:
+        """Send ``data`` to the client from this server's socket (tests: garbled packets)."""
+        if self._client is not None:
+            self._sock.sendto(data, self._client)
 
     def _run(self) -> None:
         next_t = time.monotonic()
