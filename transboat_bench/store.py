@@ -4,7 +4,8 @@
 episode finishes, so a killed run loses at most the episode in flight. :func:`open_store` refuses
 to touch a directory whose ``episodes.jsonl`` belongs to another run: without ``resume`` any
 existing record is an error, with ``resume`` every record must carry this suite's name and
-configuration hash. A torn last line (a kill mid-write) is dropped on resume. Everything else
+configuration hash. A torn last line (a kill mid-write: any start of a record, however short,
+or NUL bytes) is dropped on resume. Everything else
 (``summary.json``, ``report.md``, the plots) is written atomically
 (:mod:`transboat_gym.files`), so a reader never sees half a file.
 """
@@ -25,6 +26,14 @@ _RECORD_START = b'{"id":'  # how every record this module writes begins
 _REQUIRED = ("id", "config", "suite", "task", "policy", "form", "sea", "seed", "metrics")
 
 
+def _is_torn_record(line: bytes) -> bool:
+    """Whether an unterminated last line is what a kill mid-write leaves of a record: the start
+    of one (even under the 6 bytes of ``{"id":``), with or without the NUL bytes a file system
+    can leave in place of data it had not written yet, or NUL bytes only."""
+    text = line.rstrip(b"\x00")
+    return text.startswith(_RECORD_START) or _RECORD_START.startswith(text)
+
+
 def _read_records(path: Path) -> tuple[list[dict[str, Any]], bool]:
     """The records of ``path`` and whether its last line is torn (an unterminated partial)."""
     raw = path.read_bytes()
@@ -39,7 +48,7 @@ def _read_records(path: Path) -> tuple[list[dict[str, Any]], bool]:
         try:
             rec = json.loads(line)
         except (json.JSONDecodeError, UnicodeDecodeError):
-            if torn and i == len(lines) and line.startswith(_RECORD_START):
+            if torn and i == len(lines) and _is_torn_record(line):
                 break
             raise ValueError(
                 f"{path} is not a transboat-bench episodes file (line {i} is not JSON); "

@@ -66,3 +66,27 @@ def test_resume_needs_an_out_dir_and_out_must_be_a_directory(tmp_path):
     (tmp_path / "file").write_text("x")
     with pytest.raises(ValueError, match="not a directory"):
         store.open_store(str(tmp_path / "file"), "s", "c", resume=False)
+
+
+@pytest.mark.parametrize(
+    "tail",
+    [b"{", b'{"i', b'{"id', b"\x00\x00\x00\x00", b'{"id": ["s", "t"\x00\x00\x00', b"\x00"],
+    ids=["1-byte", "3-bytes", "4-bytes", "nul-bytes", "record-then-nul", "one-nul"],
+)
+def test_a_short_or_nul_torn_tail_is_dropped_like_any_torn_last_line(tmp_path, tail):
+    # a kill mid-write can leave under 6 bytes of the record, or a power loss NUL bytes
+    path = tmp_path / store.EPISODES
+    path.write_bytes((json.dumps(rec(0)) + "\n").encode() + tail)
+    st = store.open_store(str(tmp_path), "s", "c", resume=True)
+    assert st.done() == {"e0"}
+    st.close()
+    assert path.read_bytes() == (json.dumps(rec(0), separators=(",", ":")) + "\n").encode()
+
+
+def test_nul_bytes_inside_the_file_are_still_refused(tmp_path):
+    path = tmp_path / store.EPISODES
+    content = b"\x00\x00\n" + (json.dumps(rec(0)) + "\n").encode()
+    path.write_bytes(content)
+    with pytest.raises(ValueError, match="line 1 is not JSON"):
+        store.open_store(str(tmp_path), "s", "c", resume=True)
+    assert path.read_bytes() == content
