@@ -23,6 +23,7 @@ from transboat_gym.files import atomic_write_text
 
 from . import (
     episode,
+    lock,
     plots,
     registry,
     report,
@@ -103,6 +104,17 @@ def run(args: argparse.Namespace) -> int:
     if args.engine == "ray":
         runner.require_ray()  # before any episode runs
     config = suites.config_hash(suite)
+    with lock.hold(args.out):  # one run at a time in --out; released however this run ends
+        return _run(args, suite, specs, config, t0)
+
+
+def _run(
+    args: argparse.Namespace,
+    suite: suites.Suite,
+    specs: list[suites.EpisodeSpec],
+    config: str,
+    t0: float,
+) -> int:
     st = store.open_store(args.out, suite.name, config, args.resume)
     todo = [s for s in specs if s.id not in st.done()]
     progress = report.Progress(len(specs), len(specs) - len(todo), enabled=not args.quiet)

@@ -4,9 +4,10 @@
 episode finishes, so a killed run loses at most the episode in flight. :func:`open_store` refuses
 to touch a directory whose ``episodes.jsonl`` belongs to another run: without ``resume`` any
 existing record is an error, with ``resume`` every record must carry this suite's name and
-configuration hash. A torn last line (a kill mid-write: any start of a record, however short,
-or NUL bytes) is dropped on resume. Everything else
-(``summary.json``, ``report.md``, the plots) is written atomically
+configuration hash; a ``summary.json`` or ``report.md`` of another suite or configuration (or
+of another program) is refused too. A torn last line (a kill mid-write: any start of a record,
+however short, or NUL bytes) is dropped on resume. Everything else (``summary.json``,
+``report.md``, the plots) is written atomically
 (:mod:`transboat_gym.files`), so a reader never sees half a file.
 """
 
@@ -23,6 +24,8 @@ __all__ = ["EPISODES", "EpisodeStore", "open_store"]
 
 EPISODES = "episodes.jsonl"
 _RECORD_START = b'{"id":'  # how every record this module writes begins
+#: how the ``format`` of every ``summary.json`` this package writes begins
+SUMMARY_FORMAT_PREFIX = "transboat-bench/summary/"
 _REQUIRED = ("id", "config", "suite", "task", "policy", "form", "sea", "seed", "metrics")
 
 
@@ -61,6 +64,40 @@ def _read_records(path: Path) -> tuple[list[dict[str, Any]], bool]:
             )
         records.append(rec)
     return records, torn
+
+
+def _our_summary(path: Path, suite: str, config: str) -> bool:
+    try:
+        data = json.loads(path.read_bytes())
+    except (OSError, ValueError):
+        return False
+    return (
+        isinstance(data, dict)
+        and str(data.get("format", "")).startswith(SUMMARY_FORMAT_PREFIX)
+        and data.get("suite") == suite
+        and data.get("config") == config
+    )
+
+
+def _our_report(path: Path, suite: str, config: str) -> bool:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, ValueError):
+        return False
+    head = f"# transboat-bench: suite `{suite}`\n"
+    return text.startswith(head) and f"Configuration `{config}`" in text
+
+
+def _check_outputs(path: Path, suite: str, config: str) -> None:
+    """Refuse a ``summary.json`` or ``report.md`` that another suite or configuration (or
+    another program) wrote: this run would overwrite it."""
+    for name, ours in (("summary.json", _our_summary), ("report.md", _our_report)):
+        target = path / name
+        if target.exists() and not ours(target, suite, config):
+            raise ValueError(
+                f"{target} was not written by this run (suite {suite!r}, config {config}); "
+                "move it away or choose another --out (nothing was overwritten)"
+            )
 
 
 class EpisodeStore:
@@ -114,11 +151,13 @@ def open_store(out: str | None, suite: str, config: str, resume: bool) -> Episod
                 f"{r['config']}; this run: suite {suite!r}, config {config}); resume it with the "
                 "same suite and policies, or choose another --out (nothing was overwritten)"
             )
+        _check_outputs(path, suite, config)
         if torn:  # our own file, cut mid-line by a kill: keep the complete records
             atomic_write_text(
                 episodes,
                 "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records),
             )
     else:
+        _check_outputs(path, suite, config)
         path.mkdir(parents=True, exist_ok=True)
     return EpisodeStore(path, records)

@@ -15,11 +15,12 @@ from typing import Any
 
 from . import paper, stats, tasks
 from .metrics import METRICS
+from .store import SUMMARY_FORMAT_PREFIX
 from .suites import Suite, config_hash, expand
 
 __all__ = ["FORMAT", "build_rows", "build_summary"]
 
-FORMAT = "transboat-bench/summary/1"
+FORMAT = f"{SUMMARY_FORMAT_PREFIX}1"
 
 
 def build_rows(suite: Suite, records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:

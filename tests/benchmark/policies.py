@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 
@@ -31,4 +33,15 @@ class Crash:
         self.calls += 1
         if self.calls == 3:
             raise ZeroDivisionError("oops")
+        return np.zeros(self.shape, dtype=np.float32), state
+
+
+class Slow:
+    """No thrust, 50 ms of wall time per step: an episode long enough to be caught running."""
+
+    def __init__(self, env) -> None:
+        self.shape = env.action_space.shape
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        time.sleep(0.05)
         return np.zeros(self.shape, dtype=np.float32), state
