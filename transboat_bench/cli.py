@@ -1,9 +1,11 @@
 """``transboat-bench``: run a benchmark suite, print the tables, write the results.
 
 Usage: ``transboat-bench [--suite paper|quick|fleet|FILE.yaml] [--policy NAME ...] [--workers K]
-[--engine process|ray [--address ADDR]] [--out DIR [--resume]] [--no-plots] [--quiet]``;
-``transboat-bench --list`` names the suites and policies. Also ``python -m
-transboat_bench``. Exit status: 0 on success, 1 when an episode raised, 2 on bad input
+[--engine process|ray [--address ADDR]] [--episode-time-limit S] [--out DIR [--resume]]
+[--no-plots] [--quiet]``; ``transboat-bench --list`` names the suites and policies. Also
+``python -m transboat_bench``. Exit status: 0 on success, 1 when an episode raised (the run
+stops) or failed (past its time limit, its policy ended the process: the run goes on and the
+summary leaves it out), 2 on bad input or an ``--out`` in use by another run or not writable
 (nothing written), 130 when interrupted; after 1 or 130 what finished is in
 ``DIR/episodes.jsonl``: rerun with ``--resume``.
 """
@@ -35,6 +37,7 @@ from . import (
     summary,
     tasks,
 )
+from .records import is_failed
 
 __all__ = ["main"]
 
@@ -61,6 +64,14 @@ def _parser() -> argparse.ArgumentParser:
                     help="worker processes (default: min(2, cores))")  # fmt: skip
     ap.add_argument("--engine", default="process", choices=[e.value for e in runner.Engine])
     ap.add_argument("--address", default=None, help="Ray cluster address (--engine ray)")
+    ap.add_argument(
+        "--episode-time-limit",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="stop an episode after this much wall time and record it as failed (0: no limit; "
+        f"default: the suite's episode_time_limit_s, else {runner.DEFAULT_EPISODE_TIME_LIMIT_S:g})",
+    )
     ap.add_argument("--out", default=None, metavar="DIR", help="write the results here")
     ap.add_argument("--resume", action="store_true", help="continue the run in --out")
     ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
@@ -103,9 +114,10 @@ def run(args: argparse.Namespace) -> int:
     episode.check_envs(specs)
     if args.engine == "ray":
         runner.require_ray()  # before any episode runs
+    limit = _time_limit(args.episode_time_limit, suite)
     config = suites.config_hash(suite)
     with lock.hold(args.out):  # one run at a time in --out; released however this run ends
-        return _run(args, suite, specs, config, t0)
+        return _run(args, suite, specs, config, limit, t0)
 
 
 def _run(
@@ -113,6 +125,7 @@ def _run(
     suite: suites.Suite,
     specs: list[suites.EpisodeSpec],
     config: str,
+    limit: float,
     t0: float,
 ) -> int:
     st = store.open_store(args.out, suite.name, config, args.resume)
@@ -125,7 +138,7 @@ def _run(
 
     try:
         runner.run_all(todo, on_result, workers=args.workers, engine=args.engine,
-                       address=args.address)  # fmt: skip
+                       address=args.address, time_limit_s=limit)  # fmt: skip
     except episode.EpisodeError as exc:
         kept = f"; the {len(st.records)} finished are kept, rerun with --resume" * bool(args.out)
         print(f"transboat-bench: {exc}{kept}", file=sys.stderr)
@@ -144,7 +157,9 @@ def _run(
         progress.close()
         st.close()
     records = [st.records[s.id] for s in specs if s.id in st.records]
+    failed = [r for r in records if is_failed(r)]
     result = summary.build_summary(suite, records)
+    records = [r for r in records if not is_failed(r)]
     schema.validate_summary(result)
     wall = time.perf_counter() - t0
     report.print_tables(result)
@@ -165,7 +180,29 @@ def _run(
         f"{len(specs) - len(todo)} resumed) in {wall:.1f} s wall with {args.workers} "
         f"worker(s), engine {args.engine}"
     )
+    if failed:
+        kept = f" (recorded in {args.out}/{store.EPISODES}; --resume runs them again)" * bool(
+            args.out
+        )
+        print(f"transboat-bench: {len(failed)} episode(s) failed{kept}:", file=sys.stderr)
+        for r in failed:
+            print(f"  {r['error']}", file=sys.stderr)
+        return 1
     return 0
+
+
+def _time_limit(flag: float | None, suite: suites.Suite) -> float:
+    """The episode time limit [s] (0: none): ``--episode-time-limit``, else the suite's, else
+    :data:`.runner.DEFAULT_EPISODE_TIME_LIMIT_S`."""
+    if flag is None:
+        flag = suite.episode_time_limit_s
+    if flag is None:
+        return runner.DEFAULT_EPISODE_TIME_LIMIT_S
+    if not 0 <= flag < float("inf"):
+        raise ValueError(
+            f"--episode-time-limit must be a number of seconds >= 0 (0: no limit), got {flag!r}"
+        )
+    return float(flag)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,9 +9,10 @@ episodes, it runs. :func:`check_envs` builds each distinct env once before anyth
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
-from . import tasks
+from . import records, tasks
 from .suites import EpisodeSpec
 
 __all__ = ["EpisodeError", "check_envs", "make_env", "run_episode"]
@@ -46,9 +47,17 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
     """Run ``spec``; its record for ``episodes.jsonl`` (metrics, traces for the plots, timing).
 
     Any exception (a policy's bug, an env's ``ValueError``) is an :class:`EpisodeError` that
-    names the episode.
+    names the episode. A ``SystemExit`` (a policy calling ``sys.exit``) does not end the run: it
+    gives the episode's failed record (:func:`.records.failed`), naming the policy.
     """
+    t0 = time.perf_counter()
     try:
         return tasks.get(spec.kind).run(spec)
+    except SystemExit as exc:
+        return records.failed(
+            spec,
+            f"policy {spec.policy!r} raised SystemExit({exc.code!r}) in episode {spec.id}",
+            time.perf_counter() - t0,
+        )
     except Exception as exc:
         raise EpisodeError(f"episode {spec.id} failed: {type(exc).__name__}: {exc}") from exc

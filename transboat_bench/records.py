@@ -3,7 +3,7 @@
 :func:`record` lays out the line (the spec's identity, the metrics with non-finite values as
 ``None``, the wall time, the trace); :func:`thin` and :func:`rounded` keep the traces for the
 plots small. The episode runners (:mod:`.single`, :mod:`.fleet`) share them, so their records
-have one shape.
+have one shape; :func:`failed` is the line of an episode that did not finish.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["TRACE_POINTS", "env_form", "record", "rounded", "thin"]
+__all__ = ["TRACE_POINTS", "env_form", "failed", "is_failed", "record", "rounded", "thin"]
 
 #: traces kept for the plots are thinned to at most this many samples
 TRACE_POINTS = 400
@@ -71,3 +71,33 @@ def record(
         "wall_s": round(time.perf_counter() - t_wall, 3),
         "trace": trace,
     }
+
+
+def failed(spec: Any, error: str, wall_s: float) -> dict[str, Any]:
+    """The line of an episode that did not finish (past its time limit, its process ended):
+    the spec's identity, ``error`` (what happened, naming the policy and the episode), no
+    metrics, no trace. :func:`is_failed` tells it from a finished episode's."""
+    fields = {"boats": spec.boats, "layout": spec.layout} if spec.boats is not None else {}
+    return {
+        "id": spec.id,
+        "config": spec.config,
+        "suite": spec.suite,
+        "task": spec.task,
+        "env": spec.env_id,
+        "policy": spec.policy,
+        "form": spec.form,
+        "sea": spec.sea,
+        "seed": spec.seed,
+        **fields,
+        "steps": 0,
+        "terminated": False,
+        "metrics": {},
+        "wall_s": round(float(wall_s), 3),
+        "trace": {},
+        "error": str(error),
+    }
+
+
+def is_failed(rec: dict[str, Any]) -> bool:
+    """Whether ``rec`` is a :func:`failed` episode's line."""
+    return "error" in rec

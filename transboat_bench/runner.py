@@ -2,15 +2,14 @@
 
 Episodes are independent and seeded from their spec alone (:func:`.episode.run_episode`), so the
 records, and the summary built from them, are the same for any number of workers; only the
-order in which they finish differs. Workers are spawned (not forked: CasADi, numba and BLAS
-thread pools do not survive a fork) and pin numba, BLAS and torch to one thread each, so ``K``
-workers use ``K`` cores.
+order in which they finish differs. Workers (:mod:`.workers`) are spawned, pin numba, BLAS and
+torch to one thread each, so ``K`` workers use ``K`` cores, stop an episode past its time limit
+and die with the run.
 """
 
 from __future__ import annotations
 
 import enum
-import os
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -19,30 +18,17 @@ from transboat_gym.validation import parse_enum
 from . import tasks
 from .episode import run_episode
 from .suites import EpisodeSpec
+from .workers import THREAD_VARS, run_pool
 
-__all__ = ["THREAD_VARS", "Engine", "run_all"]
+__all__ = ["DEFAULT_EPISODE_TIME_LIMIT_S", "THREAD_VARS", "Engine", "run_all"]
 
-THREAD_VARS = (
-    "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS",
-    "VECLIB_MAXIMUM_THREADS",
-)  # fmt: skip
+#: an episode's wall-time limit when neither ``--episode-time-limit`` nor the suite sets one [s]
+DEFAULT_EPISODE_TIME_LIMIT_S = 600.0
 
 
 class Engine(str, enum.Enum):
     PROCESS = "process"
     RAY = "ray"
-
-
-def _one_thread() -> None:
-    """Worker initializer: one thread for each numeric library (before they start pools)."""
-    for var in THREAD_VARS:
-        os.environ[var] = "1"
-    try:
-        import torch
-
-        torch.set_num_threads(1)
-    except ImportError:
-        pass
 
 
 def _cost(spec: EpisodeSpec) -> float:
@@ -59,52 +45,34 @@ def run_all(
     workers: int = 1,
     engine: Engine | str = Engine.PROCESS,
     address: str | None = None,
+    time_limit_s: float | None = DEFAULT_EPISODE_TIME_LIMIT_S,
 ) -> None:
-    """Run every spec and call ``on_result(record)`` in this process as each one finishes."""
+    """Run every spec and call ``on_result(record)`` in this process as each one finishes.
+
+    With a ``time_limit_s`` [s of wall time per episode] the episodes run in worker processes
+    (:func:`.workers.run_pool`, one at least), so an episode past the limit, or one whose policy
+    ends its process, is a failed record and the run goes on; with ``None`` (or 0) and one
+    worker they run in this process (nothing can stop a policy that hangs or exits there). The
+    Ray engine applies no limit.
+    """
     engine = parse_enum(Engine, engine, "engine")
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    if time_limit_s is not None and (
+        not isinstance(time_limit_s, (int, float)) or not time_limit_s >= 0
+    ):
+        raise ValueError(
+            f"the episode time limit must be a number of seconds >= 0 (0: none), "
+            f"got {time_limit_s!r}"
+        )
     order = sorted(specs, key=_cost, reverse=True)
     if engine is Engine.RAY:
         _run_ray(order, on_result, address)
-    elif workers == 1 or len(order) <= 1:
+    elif not time_limit_s and (workers == 1 or len(order) <= 1):
         for spec in order:
             on_result(run_episode(spec))
-    else:
-        _run_pool(order, on_result, workers)
-
-
-def _run_pool(specs: Sequence[EpisodeSpec], on_result, workers: int) -> None:
-    import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-
-    # the children inherit these at spawn, before they import numpy or numba
-    saved = {v: os.environ.get(v) for v in THREAD_VARS}
-    for var in THREAD_VARS:
-        os.environ[var] = "1"
-    try:
-        pool = ProcessPoolExecutor(
-            max_workers=min(workers, len(specs)),
-            mp_context=mp.get_context("spawn"),
-            initializer=_one_thread,
-        )
-    finally:
-        for var, value in saved.items():
-            if value is None:
-                os.environ.pop(var, None)
-            else:
-                os.environ[var] = value
-    with pool:
-        pending = {pool.submit(run_episode, s) for s in specs}
-        try:
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    on_result(fut.result())
-        except BaseException:
-            for fut in pending:
-                fut.cancel()
-            raise
+    elif order:
+        run_pool(order, on_result, workers, time_limit_s or None)
 
 
 def require_ray():

@@ -109,7 +109,8 @@ class EpisodeStore:
         self._fh = None if out is None else open(out / EPISODES, "a", encoding="utf-8")
 
     def done(self) -> set[str]:
-        return set(self.records)
+        """The ids of the finished episodes (a failed one's is not: ``--resume`` reruns it)."""
+        return {k for k, r in self.records.items() if "error" not in r}
 
     def append(self, record: dict[str, Any]) -> None:
         self.records[record["id"]] = record

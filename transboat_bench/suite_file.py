@@ -1,6 +1,7 @@
 """User suites from YAML files: parsing and checking, with errors that name the file and task.
 
-Format (``docs/design/benchmark.md``): a mapping with ``name``, ``description`` and ``tasks``,
+Format (``docs/design/benchmark.md``): a mapping with ``name``, ``description``,
+``episode_time_limit_s`` (an episode's wall-time limit [s], 0: none) and ``tasks``,
 each task a mapping with ``name``, ``env``, ``options``, ``policies``, ``forms``, ``seas`` and
 ``seeds`` or ``episodes``, ``max_episode_steps``, and for ``env: fleet`` also ``boats`` (fleet
 sizes, default ``[2]``) and ``layouts`` (``bridge | platform``, default ``[bridge]``). Unknown
@@ -11,6 +12,7 @@ are first built. :func:`get_suite` resolves ``--suite``: a built-in suite's name
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -30,7 +32,7 @@ _COMMON_KEYS = (
 _TASK_KEYS = tuple(
     dict.fromkeys([*_COMMON_KEYS, *(k for t in tasks.TASKS.values() for k in t.suite_fields)])
 )
-_SUITE_KEYS = ("name", "description", "tasks")
+_SUITE_KEYS = ("name", "description", "episode_time_limit_s", "tasks")
 
 
 def _fail(where: str, msg: str) -> ValueError:
@@ -166,7 +168,20 @@ def load(path: str) -> Suite:
     name = raw.get("name", default)
     if not isinstance(name, str) or not name:
         raise _fail(where, f"name must be a non-empty string, got {name!r}")
-    return Suite(name, parsed, str(raw.get("description", "")))
+    limit = raw.get("episode_time_limit_s")
+    if limit is not None and (
+        not isinstance(limit, (int, float)) or isinstance(limit, bool) or not 0 <= limit < math.inf
+    ):
+        raise _fail(
+            where,
+            f"episode_time_limit_s must be a number of seconds >= 0 (0: no limit), got {limit!r}",
+        )
+    return Suite(
+        name,
+        parsed,
+        str(raw.get("description", "")),
+        episode_time_limit_s=None if limit is None else float(limit),
+    )
 
 
 def get_suite(name_or_path: str) -> Suite:

@@ -98,6 +98,9 @@ class Suite:
     description: str = ""
     #: what :func:`resolve_agents` left out, for the report
     notes: tuple[str, ...] = field(default=())
+    #: an episode's wall-time limit [s] (0: none; ``None``: the runner's default); not part of
+    #: the configuration hash, as it changes no finished episode's result
+    episode_time_limit_s: float | None = None
 
 
 @dataclass(frozen=True)

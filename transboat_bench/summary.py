@@ -15,6 +15,7 @@ from typing import Any
 
 from . import paper, stats, tasks
 from .metrics import METRICS
+from .records import is_failed
 from .store import SUMMARY_FORMAT_PREFIX
 from .suites import Suite, config_hash, expand
 
@@ -52,12 +53,16 @@ def build_rows(suite: Suite, records: Iterable[dict[str, Any]]) -> list[dict[str
 
 
 def build_summary(suite: Suite, records: Iterable[dict[str, Any]]) -> dict[str, Any]:
-    rows = build_rows(suite, records)
+    """The summary of ``records``; a failed episode's (:func:`.records.failed`) is left out of
+    the rows and named in the notes."""
+    records = list(records)
+    failed = [r for r in records if is_failed(r)]
+    rows = build_rows(suite, [r for r in records if not is_failed(r)])
     out = {
         "format": FORMAT,
         "suite": suite.name,
         "config": config_hash(suite),
-        "notes": list(suite.notes),
+        "notes": [*suite.notes, *(f"left out of the rows: {r['error']}" for r in failed)],
         "rows": rows,
         "paper": paper.compare(suite, rows),
     }

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import sys
 import time
 
 import numpy as np
@@ -45,3 +47,34 @@ class Slow:
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         time.sleep(0.05)
         return np.zeros(self.shape, dtype=np.float32), state
+
+
+class Hang:
+    """A controller that never returns from its first step."""
+
+    def __init__(self, env) -> None:
+        pass
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        while True:
+            time.sleep(0.1)
+
+
+class Exit:
+    """A controller that calls ``sys.exit(3)`` on its first step."""
+
+    def __init__(self, env) -> None:
+        pass
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        sys.exit(3)
+
+
+class HardExit:
+    """A controller that ends its process with ``os._exit(7)`` on its first step."""
+
+    def __init__(self, env) -> None:
+        pass
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        os._exit(7)
