@@ -1,8 +1,9 @@
-"""The hardware backend through the digital twin: closed loop, faults, shutdown, parity."""
+"""The hardware backend through the digital twin: closed loop, faults, shutdown, parity.
+
+The twin, the backend and the test share a virtual clock (``conftest.clock``): the bounds below
+are the logic's (a timeout plus one sender period), exact whatever the machine's load."""
 
 from __future__ import annotations
-
-import time
 
 import gymnasium as gym
 import numpy as np
@@ -22,6 +23,8 @@ from transboat_gym.backends.hardware.twin import DigitalTwin  # noqa: E402
 pytestmark = pytest.mark.timeout(30)
 PUSH = np.array([0.0, 0.3, 0.0, 0.3], dtype=np.float32)  # surge forward, ~5 N per thruster
 NEUTRAL = (1500,) * 4
+SENDER_S = 0.02  # one sender period at 50 Hz
+EPS = 0.0021  # the board's poll after a deadline (1 ms) and rounding
 
 
 def test_sim_backend_through_the_env_equals_the_env():
@@ -42,13 +45,14 @@ def test_sim_backend_through_the_env_equals_the_env():
 
 
 @pytest.fixture
-def rig(tmp_path):
-    """A twin in real time (time_scale 1) and the tracking env on it, pushing forward."""
-    twin = DigitalTwin(time_scale=1.0)
+def rig(tmp_path, clock):
+    """A twin on the virtual clock and the tracking env on it, pushing forward."""
+    twin = DigitalTwin(time_scale=1.0, clock=clock)
     log = tmp_path / "run.jsonl"
     env = make_hardware_env(
-        "TransBoat/Tracking-v0", twin.config(log=log), trajectory="square", reset_noise_m=0.0
-    )
+        "TransBoat/Tracking-v0", twin.config(log=log), trajectory="square", reset_noise_m=0.0,
+        clock=clock,
+    )  # fmt: skip
     env.reset(seed=0)
     for _ in range(12):  # the identification reader wants >= 10 samples
         env.step(PUSH)
@@ -60,7 +64,8 @@ def rig(tmp_path):
 
 def _fault_then_neutral(twin, env, t_fault, bound_s, fault):
     board = twin.thruster_board
-    assert wait_for(lambda: board.pulse_us == NEUTRAL, bound_s + 1.0)
+    clock = twin.clock
+    assert wait_for(lambda: board.pulse_us == NEUTRAL, bound_s + 1.0, clock=clock)
     dt = board.time_to_neutral(t_fault)
     assert dt is not None and dt < bound_s, f"neutral after {dt:.3f} s, bound {bound_s} s"
     with pytest.raises(HardwareFault, match=fault) as e:
@@ -77,49 +82,51 @@ def _log_intact(log):
     assert {"tx", "rx", "pose", "fault"} <= kinds
 
 
-def test_policy_stops_calling_step(rig):
+def test_policy_stops_calling_step(rig, clock):
     twin, env, log = rig
     for _ in range(2):  # every time: trip, re-arm by reset, trip again
-        t = time.monotonic()
-        time.sleep(0.6)
-        # 3 control periods (0.3 s) + one sender period (20 ms) + 130 ms slack
-        _fault_then_neutral(twin, env, t, 0.3 + 0.15, "step_timeout")
+        t = clock.now()  # the last step's command was sent before this
+        clock.sleep(0.6)
+        # 3 control periods (0.3 s) + one sender period (20 ms)
+        _fault_then_neutral(twin, env, t, 0.3 + SENDER_S + EPS, "step_timeout")
         env.reset()
         for _ in range(3):
             env.step(PUSH)
     _log_intact(log)
 
 
-def test_frozen_mocap_stream(rig):
+def test_frozen_mocap_stream(rig, clock):
     twin, env, log = rig
     twin.motive.frozen = True
-    t = time.monotonic()
-    _fault_then_neutral(twin, env, t, 0.1 + 0.15, "pose_stale")  # stale_s + slack
+    t = clock.now()
+    _fault_then_neutral(twin, env, t, 0.1 + SENDER_S + EPS, "pose_stale")  # stale_s + a tick
     with pytest.raises(HardwareFault, match="pose_stale"):
         env.reset()  # no pose: cannot re-arm
     assert twin.thruster_board.pulse_us == NEUTRAL  # still neutral: nothing re-armed it
     _log_intact(log)
 
 
-def test_pulled_cable(rig):
+def test_pulled_cable(rig, clock):
     twin, env, log = rig
-    t = time.monotonic()
+    t = clock.now()
     twin.thruster_board.pull_cable()
-    # the board cannot hear the host any more: its own 250 ms watchdog (+100 ms slack)
-    _fault_then_neutral(twin, env, t, 0.25 + 0.1, "link")
+    # the board cannot hear the host any more: its own 250 ms watchdog (+ its 1 ms poll)
+    dt = _fault_then_neutral(twin, env, t, 0.25 + EPS, "link")
+    assert dt > 0.25 - SENDER_S  # its last valid frame came at most one sender period before
     _log_intact(log)
 
 
-def test_corrupted_crc_from_the_board(rig):
+def test_corrupted_crc_from_the_board(rig, clock):
     twin, env, log = rig
     twin.thruster_board.corrupt_tx = True
-    t = time.monotonic()
-    # no valid telemetry for link_timeout (0.15 s) -> host trips, sends neutral (+150 ms slack)
-    _fault_then_neutral(twin, env, t, 0.15 + 0.15, "link")
+    t = clock.now()
+    # no valid telemetry for link_timeout (0.15 s) -> host trips at its next tick, neutral
+    dt = _fault_then_neutral(twin, env, t, 0.15 + SENDER_S + EPS, "link")
+    assert dt > 0.15 - SENDER_S
     _log_intact(log)
 
 
-def test_garbage_bytes_are_survived(rig):
+def test_garbage_bytes_are_survived(rig, clock):
     twin, env, log = rig
     rng = np.random.default_rng(5)
     for _ in range(10):
@@ -128,7 +135,7 @@ def test_garbage_bytes_are_survived(rig):
     assert env.unwrapped.backend.thrusters.decoder.errors > 0
     assert twin.thruster_board.pulse_us != NEUTRAL
     env.close()
-    assert wait_for(lambda: twin.thruster_board.pulse_us == NEUTRAL, 0.5)
+    assert wait_for(lambda: twin.thruster_board.pulse_us == NEUTRAL, 0.5, clock=clock)
     assert not twin.thruster_board.armed  # close() disarmed it
     _log_intact_no_fault(log)
 
@@ -138,14 +145,14 @@ def _log_intact_no_fault(log):
     assert len(cols["t"]) >= 10
 
 
-def test_context_manager_neutral_and_disarm(tmp_path):
-    with DigitalTwin() as twin:
-        with make_hardware_env("TransBoat/Tracking-v0", twin.config()) as env:
+def test_context_manager_neutral_and_disarm(tmp_path, clock):
+    with DigitalTwin(clock=clock) as twin:
+        with make_hardware_env("TransBoat/Tracking-v0", twin.config(), clock=clock) as env:
             env.reset(seed=0)
             env.step(PUSH)
             env.step(PUSH)
             assert twin.thruster_board.armed
-        assert wait_for(lambda: not twin.thruster_board.armed, 0.5)
+        assert wait_for(lambda: not twin.thruster_board.armed, 0.5, clock=clock)
         assert twin.thruster_board.pulse_us == NEUTRAL
         assert not twin.servo_board.armed
 
@@ -157,12 +164,12 @@ def test_bad_config_lists_valid_keys():
         make_hardware_env("TransBoat/Tracking-v0", {"safety": {"rate": 5}})
 
 
-@pytest.mark.timeout(40)
-def test_pid_tracks_the_square_through_the_twin():
-    """One lap of the 3 m square (80 s at 0.15 m/s) at time_scale 8 (10 s of wall time):
-    the MAE over t in [10, 80] s within 20x the pure simulation's and below 3 cm (measured:
-    8.6 mm against 1.0 mm; the twin adds the Motive filter's lag, integer pulse widths and
-    the scheduling jitter of a scaled clock)."""
+@pytest.mark.timeout(120)
+def test_pid_tracks_the_square_through_the_twin(clock):
+    """One lap of the 3 m square (80 s at 0.15 m/s) on the virtual clock (the default safety
+    timeouts hold whatever the machine's load): the MAE over t in [10, 80] s within 20x the
+    pure simulation's and below 3 cm (the twin adds the Motive filter's lag and integer pulse
+    widths)."""
     import baselines
 
     def run(env, steps=800):
@@ -179,14 +186,13 @@ def test_pid_tracks_the_square_through_the_twin():
     sim = gym.make("TransBoat/Tracking-v0", trajectory="square")
     q0 = sim.reset(seed=0)[1]["q"]
     sim_mae = run(sim)
-    with DigitalTwin(q0=q0, time_scale=8.0) as twin:
+    with DigitalTwin(q0=q0, clock=clock) as twin:
         env = make_hardware_env(
-            "TransBoat/Tracking-v0",
-            twin.config(safety={"step_timeout_s": 0.5}),
-            trajectory="square",
+            "TransBoat/Tracking-v0", twin.config(), trajectory="square", clock=clock
         )
         try:
             twin_mae = run(env)
         finally:
             env.close()
+    print(f"PID square MAE: twin {1e3 * twin_mae:.2f} mm, sim {1e3 * sim_mae:.3f} mm")
     assert twin_mae < min(20 * sim_mae, 0.03), (twin_mae, sim_mae)

@@ -1,4 +1,6 @@
-"""The board emulator over a real pty, the magnet over UDP, Motive over NatNet, the log."""
+"""The board emulator over a real pty, the magnet over UDP, Motive over NatNet, the log.
+
+Times are those of the virtual clock (``conftest.clock``): exact, whatever the machine's load."""
 
 from __future__ import annotations
 
@@ -24,6 +26,8 @@ pytestmark = pytest.mark.timeout(20)
 
 
 def ask(link: BoardLink, msg, timeout_s: float = 1.0) -> p.Telemetry:
+    """Send ``msg`` and read until its acknowledgement (``timeout_s`` of real time: a bound
+    against hanging, not a measurement)."""
     seq = link.send(msg)
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -34,9 +38,9 @@ def ask(link: BoardLink, msg, timeout_s: float = 1.0) -> p.Telemetry:
 
 
 @pytest.fixture
-def board():
-    with BoardEmulator() as em:
-        link = BoardLink(em.port, "board")
+def board(clock):
+    with BoardEmulator(clock=clock) as em:
+        link = BoardLink(em.port, "board", clock=clock)
         yield em, link
         link.close()
 
@@ -61,14 +65,17 @@ def test_arm_thrust_clamp_and_telemetry(board):
     assert not t.armed and t.pulse_us == (1500,) * 4 and t.angle_cdeg == (18000, 9000, 0, 100)
 
 
-def test_link_watchdog_neutral_within_250ms(board):
+def test_link_watchdog_neutral_within_250ms(board, clock):
     em, link = board
     ask(link, p.Arm())
     ask(link, p.Thrust((1700,) * 4))
-    t_last = time.monotonic()
-    assert wait_for(lambda: em.pulse_us == (1500,) * 4, 1.0)
+    t_last = clock.now()  # the THRUST was acknowledged: the board's last valid frame
+    assert em.pulse_us == (1700,) * 4
+    assert wait_for(lambda: em.pulse_us == (1500,) * 4, 1.0, clock=clock)
     dt = em.history[-1][0] - t_last
-    assert 0.25 <= dt < 0.25 + 0.1  # 250 ms watchdog, polled every 2 ms (+100 ms slack)
+    # 250 ms after the last valid frame, seen at the board's next poll (1 ms later)
+    assert 0.25 < dt <= 0.25 + 0.002, dt
+    assert em.failsafe and not em.armed
     t = ask(link, p.Heartbeat())
     assert t.failsafe and not t.armed
 
@@ -91,10 +98,10 @@ def test_magnet_ack_retry_and_failure():
         em.drop = 2
         assert c.set(False) == 3 and not em.on
         em.mute = True
-        t0 = time.monotonic()
+        asked = em.requests
         with pytest.raises(MagnetError, match="did not acknowledge on after 4 tries"):
             c.set(True)
-        assert time.monotonic() - t0 < 1.0
+        assert wait_for(lambda: em.requests == asked + 4, 1.0)  # 4 tries, then it gave up
     finally:
         c.close()
         em.close()
@@ -108,20 +115,23 @@ def test_motive_frame_conversion_matches_sysid():
         assert math.isclose(math.remainder(eta[0, 2] - psi, 2 * math.pi), 0.0, abs_tol=1e-12)
 
 
-def test_natnet_client_reads_fake_motive_and_detects_faults():
+def test_natnet_client_reads_fake_motive_and_detects_faults(clock):
     pose = [0.5, -0.25, 0.2]
-    srv = FakeMotive(lambda: tuple(pose), rate_hz=100)
-    client = MocapClient(srv.config())
+    srv = FakeMotive(lambda: tuple(pose), rate_hz=100, clock=clock)
+    client = MocapClient(srv.config(), clock=clock)
     try:
-        assert wait_for(lambda: client.frames > 20, 3.0)
+        assert wait_for(lambda: client.frames > 20, 3.0, clock=clock)
         q = client.latest()
         assert np.allclose(q[:3], pose, atol=1e-6) and np.allclose(q[3:], 0, atol=1e-6)
         assert client.fault() is None
         srv.frozen = True
-        assert wait_for(lambda: client.fault() is not None, 1.0)
+        t_frozen = clock.now()
+        assert wait_for(lambda: client.fault() is not None, 1.0, clock=clock)
         assert client.fault()[0] == "pose_stale"
+        # stale_s (0.1 s) after the last frame, which came at most one period (10 ms) before
+        assert 0.1 - 0.01 < clock.now() - t_frozen <= 0.1 + 0.005 + 1e-9
         srv.frozen, srv.tracking_valid = False, False
-        assert wait_for(lambda: (client.fault() or ("",))[0] == "tracking_lost", 1.0)
+        assert wait_for(lambda: (client.fault() or ("",))[0] == "tracking_lost", 1.0, clock=clock)
     finally:
         client.close()
         srv.close()

@@ -17,8 +17,8 @@ pytestmark = pytest.mark.timeout(60)
 NEUTRAL = (1500,) * 4
 
 
-def test_gym_make_with_the_hardware_backend_runs_the_task_on_the_twin(tmp_path):
-    twin = DigitalTwin(time_scale=4.0)
+def test_gym_make_with_the_hardware_backend_runs_the_task_on_the_twin(tmp_path, clock):
+    twin = DigitalTwin(clock=clock)
     try:
         env = gym.make(
             "TransBoat/Tracking-v0",
@@ -26,8 +26,10 @@ def test_gym_make_with_the_hardware_backend_runs_the_task_on_the_twin(tmp_path):
             config=twin.config(log=tmp_path / "run.jsonl"),
             trajectory="square",
             reset_noise_m=0.0,
+            clock=clock,  # the twin's time reaches the backend through gym.make
         )
         assert env.unwrapped.backend is not None
+        assert env.unwrapped.backend.clock is clock
         obs, info = env.reset(seed=0)
         assert env.observation_space.contains(obs)
         push = np.array([0.0, 0.3, 0.0, 0.3], dtype=np.float32)
@@ -48,6 +50,7 @@ def test_gym_make_with_the_hardware_backend_runs_the_task_on_the_twin(tmp_path):
         ({"backend": "boat"}, "backend must be one of sim, hardware"),
         ({"backend": "hardware"}, "needs config="),
         ({"config": {"env": {}}}, "the sim takes none"),
+        ({"clock": object()}, "clock= is for backend='hardware'"),
         ({"backend": "hardware", "config": "/nonexistent/boat.yaml"}, "no such file"),
     ],
 )

@@ -223,7 +223,10 @@ def test_boot_announcement_is_read_after_opening(build):
         tel = s.link.boot_telemetry
         assert tel is not None and tel.ack_seq == 0 and not tel.armed, tel
         assert tel.pulse_us == (1500,) * 4 and tel.since_valid_ms == 0
-        assert 0.25 < s.link.boot_s < 3.0  # the announcement ended the wait, not the 5 s
+        # the announcement (ack_seq 0, above) ended the wait, not the 5 s timeout, whose probe
+        # would be acknowledged with its own seq; the wait spans the 0.3 s before the reset.
+        # No upper bound in seconds: simavr's speed is the host's
+        assert s.link.boot_s > 0.25
         assert not s.ask(p.Heartbeat()).armed  # it really rebooted: disarmed
     finally:
         s.close()

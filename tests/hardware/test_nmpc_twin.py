@@ -15,9 +15,6 @@ need_hw_extra()
 from transboat_gym.backends.hardware.twin import DigitalTwin  # noqa: E402
 
 STEPS = 800  # one lap: 80 s of the 3 m square at 0.15 m/s
-# at 8x the default step timeout is 0.1 s of wall time; a loaded CI machine can stall a step
-# that long without the loop being at fault (the step timeout has its own tests)
-SAFETY = {"step_timeout_s": 0.5}
 
 
 def _mae(env, steps=STEPS):
@@ -35,22 +32,23 @@ def _mae(env, steps=STEPS):
     return float(np.mean(errs[100:]))  # t in [10, 80] s: after the approach
 
 
-@pytest.mark.timeout(60)
-def test_nmpc_tracks_the_square_through_the_twin():
-    """One lap at time_scale 4 (20 s of wall time, slack for a loaded machine; the NMPC solves
-    in about 1.5 ms a step):
-    the MAE over t in [10, 80] s below 2 cm and within 150x the pure simulation's (measured:
-    6.4 mm against 0.12 mm; the simulation's error is near the model's own floor, so the
-    factor is large while the twin's error stays at the scale of the Motive filter's lag, the
-    integer pulse widths and a scaled clock's jitter)."""
+@pytest.mark.timeout(300)
+def test_nmpc_tracks_the_square_through_the_twin(clock):
+    """One lap on the virtual clock, with the default safety timeouts: a solve takes no
+    virtual time, so a loaded machine slows the lap down but cannot trip the link or step
+    timeout (it did at time_scale 4 and load 3-5: ``no telemetry for 0.220 s``).
+    The MAE over t in [10, 80] s below 2 cm and within 150x the pure simulation's (the
+    simulation's error is near the model's own floor, so the factor is large while the
+    twin's error stays at the scale of the Motive filter's lag and the integer pulse
+    widths)."""
     sim = gym.make("TransBoat/Tracking-v0", trajectory="square", obs_mode="controller")
     q0 = sim.reset(seed=0)[1]["q"]
     sim_mae = _mae(sim)
-    with DigitalTwin(q0=q0, time_scale=4.0) as twin:
-        cfg = twin.config(safety=SAFETY)
+    with DigitalTwin(q0=q0, clock=clock) as twin:
         env = make_hardware_env(
-            "TransBoat/Tracking-v0", cfg, trajectory="square", obs_mode="controller"
-        )
+            "TransBoat/Tracking-v0", twin.config(), trajectory="square", obs_mode="controller",
+            clock=clock,
+        )  # fmt: skip
         try:
             twin_mae = _mae(env)
         finally:

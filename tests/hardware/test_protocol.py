@@ -111,7 +111,6 @@ def test_fuzz_decoder_never_raises_or_stalls():
     rng = np.random.default_rng(20261214)
     dec = p.Decoder()
     good = p.encode_frame(p.Thrust((1600, 1400, 1500, 1500)), 42)
-    t0 = time.monotonic()
     found = 0
     for _ in range(3000):
         n = int(rng.integers(0, 200))
@@ -125,8 +124,7 @@ def test_fuzz_decoder_never_raises_or_stalls():
         found += sum(1 for seq, m in out if seq == 42 and m == p.Thrust((1600, 1400, 1500, 1500)))
         assert len(dec._buf) <= p.MAX_ENCODED
     assert found > 500  # the good frames after garbage are recovered
-    assert dec.errors > 0
-    assert time.monotonic() - t0 < 15
+    assert dec.errors > 0  # (a stalling decoder fails by the test's timeout, not a figure)
     # single-frame decoding of random bytes raises FrameError and nothing else
     for _ in range(3000):
         data = rng.integers(1, 256, int(rng.integers(0, 40)), dtype=np.uint8).tobytes()

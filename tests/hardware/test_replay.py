@@ -42,15 +42,19 @@ def _pid_run(env, steps):
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     need_hw_extra()
+    from transboat_gym.backends.hardware.clock import VirtualClock
     from transboat_gym.backends.hardware.twin import DigitalTwin
 
     log = tmp_path_factory.mktemp("replay") / "run.jsonl"
-    with DigitalTwin(q0=(0.05, -0.05, 0.1, 0, 0, 0), time_scale=4.0) as twin:
-        env = make_hardware_env("TransBoat/Tracking-v0", twin.config(log=log), trajectory="square")
-        try:
-            _pid_run(env, STEPS)
-        finally:
-            env.close()
+    with VirtualClock() as clock:  # no safety timeout trips on a loaded machine
+        with DigitalTwin(q0=(0.05, -0.05, 0.1, 0, 0, 0), clock=clock) as twin:
+            env = make_hardware_env(
+                "TransBoat/Tracking-v0", twin.config(log=log), trajectory="square", clock=clock
+            )
+            try:
+                _pid_run(env, STEPS)
+            finally:
+                env.close()
     return log
 
 

@@ -1,5 +1,9 @@
 """Ctrl-C: a process driving the twin through the env gets SIGINT; neutral and DISARM reach the
-boards, the process exits cleanly and the log stays readable."""
+boards, the process exits cleanly and the log stays readable.
+
+The child runs on a virtual clock: however slowly a loaded machine runs it, no safety timeout
+trips before the signal (it once tripped one, and the child died of a HardwareFault instead of
+the interrupt). What it checks is the order of events in the log."""
 
 from __future__ import annotations
 
@@ -9,7 +13,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 import numpy as np
 import pytest
@@ -24,15 +27,17 @@ pytestmark = pytest.mark.timeout(30)
 
 CHILD = textwrap.dedent(
     """
-    import sys, time
+    import sys
     import numpy as np
     import transboat_gym
     from transboat_gym.backends import make_hardware_env
+    from transboat_gym.backends.hardware.clock import VirtualClock
     from transboat_gym.backends.hardware.twin import DigitalTwin
 
-    twin = DigitalTwin(time_scale=1.0)
+    clock = VirtualClock().__enter__()  # this thread takes part in its time
+    twin = DigitalTwin(time_scale=1.0, clock=clock)
     env = make_hardware_env("TransBoat/Tracking-v0", twin.config(log=sys.argv[1]),
-                            reset_noise_m=0.0)
+                            reset_noise_m=0.0, clock=clock)
     push = np.array([0.0, 0.3, 0.0, 0.3], dtype=np.float32)
     env.reset(seed=0)
     k = 0
@@ -44,9 +49,9 @@ CHILD = textwrap.dedent(
                 print("RUNNING", flush=True)
     except KeyboardInterrupt:
         board = twin.thruster_board
-        deadline = time.monotonic() + 1.0
-        while time.monotonic() < deadline and (board.armed or board.pulse_us != (1500,) * 4):
-            time.sleep(0.005)
+        deadline = clock.now() + 1.0
+        while clock.now() < deadline and (board.armed or board.pulse_us != (1500,) * 4):
+            clock.sleep(0.005)
         print("INTERRUPTED", board.pulse_us, board.armed, twin.servo_board.armed, flush=True)
     finally:
         env.close()
@@ -66,17 +71,15 @@ def test_sigint_sends_neutral_disarms_and_exits_cleanly(tmp_path):
         ready, _, _ = select.select([proc.stdout], [], [], 20)
         assert ready, "the child never started stepping"
         assert proc.stdout.readline().strip() == "RUNNING"
-        t_sig = time.monotonic()
         os.kill(proc.pid, signal.SIGINT)
-        out, err = proc.communicate(timeout=10)
-        t_exit = time.monotonic() - t_sig
+        out, err = proc.communicate(timeout=20)  # a bound against hanging, not a measurement
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait(timeout=5)
     assert proc.returncode == 0, err
     assert "INTERRUPTED (1500, 1500, 1500, 1500) False False" in out, out + err
-    assert out.strip().endswith("CLEAN") and t_exit < 5.0
+    assert out.strip().endswith("CLEAN")
     cols = read_log(log)  # the samples are readable, none torn
     assert len(cols["t"]) >= 12 and np.isfinite(cols["x"]).all()
     ev = read_events(log)

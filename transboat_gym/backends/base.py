@@ -9,13 +9,15 @@ at the control rate, :class:`Pacer`). The env does not know which backend it dri
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
 from ..validation import check_dt
+
+if TYPE_CHECKING:
+    from .hardware.clock import Clock
 
 __all__ = ["Backend", "Command", "Observation", "Pacer"]
 
@@ -90,30 +92,34 @@ class Backend(Protocol):
 
 
 class Pacer:
-    """Ticks every ``dt / time_scale`` seconds of wall time (monotonic clock).
+    """Ticks every ``dt / time_scale`` seconds of ``clock`` (default the real monotonic clock;
+    a ``hardware.clock.VirtualClock`` in tests).
 
     ``time_scale`` > 1 runs faster than real time (the digital twin in tests); 1 on the boat.
     :meth:`wait` sleeps until the next tick and returns how late it was [s] (a tick missed
     entirely is skipped, not caught up, so one slow step does not make the next ones short).
     """
 
-    def __init__(self, dt: float, time_scale: float = 1.0) -> None:
+    def __init__(self, dt: float, time_scale: float = 1.0, clock: Clock | None = None) -> None:
+        from .hardware.clock import REAL
+
         dt = check_dt(dt)
+        self.clock: Clock = REAL if clock is None else clock
         if not (math.isfinite(time_scale) and time_scale > 0):
             raise ValueError(f"time_scale must be a positive factor, got {time_scale!r}")
         self.period = dt / time_scale
-        self._next = time.monotonic() + self.period
+        self._next = self.clock.now() + self.period
 
     def restart(self) -> None:
-        self._next = time.monotonic() + self.period
+        self._next = self.clock.now() + self.period
 
     def wait(self) -> float:
-        now = time.monotonic()
+        now = self.clock.now()
         if now < self._next:
-            time.sleep(self._next - now)
+            self.clock.sleep(self._next - now)
             late = 0.0
         else:
             late = now - self._next
-        missed = max(0, math.floor((time.monotonic() - self._next) / self.period))
+        missed = max(0, math.floor((self.clock.now() - self._next) / self.period))
         self._next += (1 + missed) * self.period
         return late

@@ -202,7 +202,11 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
     options: ClassVar[tuple[str, ...]]
 
     def __init__(self, **kwargs: Any) -> None:
-        kwargs, hw_config = _split_backend(dict(kwargs))
+        kwargs = dict(kwargs)
+        clock = kwargs.pop("clock", None)  # the hardware path's time (a VirtualClock in tests)
+        kwargs, hw_config = _split_backend(kwargs)
+        if clock is not None and hw_config is None:
+            raise ValueError("clock= is for backend='hardware'; the sim has no clock")
         options, self.render_mode = _split_render_mode(
             kwargs, self.options, self.metadata["render_modes"]
         )
@@ -220,7 +224,8 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
             from ..backends.env import SingleBoatBackend
             from ..backends.hardware.backend import HardwareBackend
 
-            self.backend = HardwareBackend(hw_config, dt=float(self.core.dt))
+            extra = {} if clock is None else {"clock": clock}
+            self.backend = HardwareBackend(hw_config, dt=float(self.core.dt), **extra)
             try:
                 self.core.use_backend(SingleBoatBackend(self.backend))
             except BaseException:

@@ -14,7 +14,6 @@ from __future__ import annotations
 import atexit
 import signal
 import threading
-import time
 from dataclasses import replace
 from datetime import datetime
 from typing import Any
@@ -24,8 +23,9 @@ import numpy as np
 from ...dynamics import propulsion
 from ...validation import check_dt
 from ..base import Command, Observation, Pacer
+from .clock import REAL, Clock
 from .config import HardwareConfig, load_config
-from .emulator import NEUTRAL_US
+from .emulator import NEUTRAL_US, SERVO_RANGE_CDEG
 from .link import BoardLink
 from .log import RunLog
 from .magnet import MagnetClient, MagnetError
@@ -41,9 +41,13 @@ class HardwareBackend:
     A context manager; ``close()`` is idempotent and also runs at interpreter exit. SIGINT
     (when constructed in the main thread) stops the boat at once (neutral, DISARM, through the
     sender thread) and then raises ``KeyboardInterrupt``.
+
+    ``clock``: the time of every wait and timeout of the hardware path (default the real
+    monotonic clock; the digital twin's ``VirtualClock`` in tests, ``docs/design/hardware.md``).
     """
 
-    def __init__(self, config: Any, dt: float = 0.1) -> None:
+    def __init__(self, config: Any, dt: float = 0.1, clock: Clock = REAL) -> None:
+        self.clock = clock
         cfg = load_config(config)
         if cfg.mocap.time_scale != cfg.time_scale:
             cfg = cfg.replace(mocap=replace(cfg.mocap, time_scale=cfg.time_scale))
@@ -60,17 +64,23 @@ class HardwareBackend:
         try:
             self.thrusters = self._open(BoardLink(
                 cfg.thrusters.url, "thrusters", baudrate=cfg.thrusters.baudrate,
-                reset_wait_s=cfg.thrusters.reset_wait_s,
+                reset_wait_s=cfg.thrusters.reset_wait_s, clock=clock,
             ))  # fmt: skip
             s = cfg.servos
             self.servos = (
                 self.thrusters
                 if s is None or s.url == cfg.thrusters.url
                 else self._open(
-                    BoardLink(s.url, "servos", baudrate=s.baudrate, reset_wait_s=s.reset_wait_s)
+                    BoardLink(
+                        s.url,
+                        "servos",
+                        baudrate=s.baudrate,
+                        reset_wait_s=s.reset_wait_s,
+                        clock=clock,
+                    )
                 )
             )
-            self.mocap = self._open(MocapClient(cfg.mocap, on_pose=self._on_pose))
+            self.mocap = self._open(MocapClient(cfg.mocap, on_pose=self._on_pose, clock=clock))
             self.magnet = None
             if cfg.magnet is not None:
                 m = cfg.magnet
@@ -86,15 +96,15 @@ class HardwareBackend:
                 step_timeout_s=step_timeout, link_timeout_s=sc.link_timeout_s,
                 min_supply_v=sc.min_supply_v,
                 geofence=Geofence(margin_m=sc.geofence_margin_m),
-                pose_fault=self.mocap.fault, pose=self._xy, log=self._event,
+                pose_fault=self.mocap.fault, pose=self._xy, log=self._event, clock=clock,
             )  # fmt: skip
         except BaseException:
             self._close_opened()
             if self.log is not None:
                 self.log.close()
             raise
-        self.pacer = Pacer(self.dt, self.time_scale)
-        self._t_reset = time.monotonic()
+        self.pacer = Pacer(self.dt, self.time_scale, clock)
+        self._t_reset = clock.now()
         self._last_cmd: Command | None = None
         self._angles = self._angles_for(0.0)
         self._prev_sigint: Any = None
@@ -126,8 +136,17 @@ class HardwareBackend:
         return None if q is None else (float(q[0]), float(q[1]))
 
     def _angles_for(self, l: float) -> tuple[int, ...]:
+        """The expansion ``l`` [m] as 4 servo angles [0.01 deg]; ValueError outside the servos'
+        0-180 deg (a ``servo_deg`` map that leaves it)."""
         d0, d1 = self.config.servo_deg
-        return (round(100.0 * (d0 + (d1 - d0) * l / 0.5)),) * 4
+        a = round(100.0 * (d0 + (d1 - d0) * l / 0.5))
+        lo, hi = SERVO_RANGE_CDEG
+        if not lo <= a <= hi:
+            raise ValueError(
+                f"servo_deg {tuple(self.config.servo_deg)!r} maps the expansion {l:.3f} m to "
+                f"{a / 100:.2f} deg; the servos take {lo / 100:.0f}-{hi / 100:.0f} deg"
+            )
+        return (a,) * 4
 
     def _l_of(self, angle_cdeg: int) -> float:
         d0, d1 = self.config.servo_deg
@@ -168,9 +187,10 @@ class HardwareBackend:
     def reset(self, q0: Any = None, expansion_m: float = 0.0) -> Observation:
         """Check the pose and arm; the boat starts where it is (``q0`` is not reachable)."""
         self._check_open()
-        deadline = time.monotonic() + self.config.mocap.connect_timeout_s
-        while self.mocap.fault() is not None and time.monotonic() < deadline:
-            time.sleep(0.01)
+        clock = self.clock
+        deadline = clock.now() + self.config.mocap.connect_timeout_s
+        while self.mocap.fault() is not None and clock.now() < deadline:
+            clock.sleep(0.01)
         pf = self.mocap.fault()
         if pf is not None:
             raise HardwareFault(Fault(pf[0]), pf[1], 0.0)
@@ -179,11 +199,12 @@ class HardwareBackend:
         why = self.supervisor.geofence.check(*xy) if self.supervisor.geofence else None
         if why is not None:
             raise HardwareFault(Fault.GEOFENCE, why, 0.0)
+        angles = self._angles_for(float(expansion_m))  # a bad servo map raises before arming
         self.supervisor.arm()
-        self._angles = self._angles_for(float(expansion_m))
+        self._angles = angles
         self.supervisor.command((NEUTRAL_US,) * 4, self._angles)
         self._event("reset", expansion_m=float(expansion_m))
-        self._t_reset = time.monotonic()
+        self._t_reset = clock.now()
         self.pacer.restart()
         self._last_cmd = None
         obs = self._observation()
@@ -222,7 +243,7 @@ class HardwareBackend:
         stel = self.supervisor.telemetry.get(self.servos.name)
         l = self._l_of(stel.angle_cdeg[0]) if stel is not None else self._l_of(self._angles[0])
         faults = () if self.supervisor.fault is None else (self.supervisor.fault.fault.value,)
-        t = (time.monotonic() - self._t_reset) * self.time_scale
+        t = (self.clock.now() - self._t_reset) * self.time_scale
         return Observation(q, l, self.force_of(pulses), t, faults)
 
     def _log_sample(self, obs: Observation, reset: bool = False) -> None:

@@ -78,6 +78,7 @@ class Ledger:
         self._lock = threading.Lock()
         self.sent = 0
         self.got = 0
+        self.closed = False
 
     def add_sent(self, n: int) -> None:
         with self._lock:
@@ -89,10 +90,22 @@ class Ledger:
         if self._clock is not None and n:
             self._clock.poke()
 
+    def resync(self) -> None:
+        """Count everything sent so far as read (the reader's side flushed its buffer, as
+        opening a serial port does)."""
+        with self._lock:
+            self.got = max(self.got, self.sent)
+
+    def close(self) -> None:
+        """The reader is gone: nothing more is waited for."""
+        self.closed = True
+        if self._clock is not None:
+            self._clock.poke()
+
     def settled(self) -> bool:
         with self._lock:
             sent, got = self.sent, self.got
-        if got >= sent:
+        if got >= sent or self.closed:
             return True
         return self._visible is not None and got + self._visible() >= sent
 

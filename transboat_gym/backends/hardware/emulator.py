@@ -16,11 +16,10 @@ would ``/dev/ttyACM0``: a real serial line (termios, kernel buffers), not a mock
 from __future__ import annotations
 
 import os
-import select
 import threading
-import time
 import tty
 
+from .clock import REAL, Clock, readable_bytes
 from .protocol import (
     Arm,
     Decoder,
@@ -45,7 +44,9 @@ WATCHDOG_S = 0.25
 class BoardEmulator:
     """One emulated board on a fresh pty. Use as a context manager or call :meth:`close`.
 
-    ``history`` records ``(time.monotonic(), pulse_us)`` whenever the thruster outputs change.
+    ``history`` records ``(clock.now(), pulse_us)`` whenever the thruster outputs change.
+    ``clock``: the board's time (default the real monotonic clock; a ``VirtualClock`` in tests,
+    with the pty's bytes in flight counted in its ledgers).
     """
 
     def __init__(
@@ -55,7 +56,9 @@ class BoardEmulator:
         boot_angle_cdeg: int = 0,
         watchdog_s: float = WATCHDOG_S,
         thrust_range_us: tuple[int, int] = THRUST_RANGE_US,
+        clock: Clock = REAL,
     ) -> None:
+        self._clock = clock
         self.supply_mv = supply_mv
         self.watchdog_s = watchdog_s
         self.thrust_range = thrust_range_us
@@ -68,24 +71,29 @@ class BoardEmulator:
         self.frames = 0
         self.corrupt_tx = False
         self.mute = False
-        self._boot_at: float | None = time.monotonic()  # announce at once
-        self.history: list[tuple[float, tuple[int, ...]]] = [(time.monotonic(), self.pulse_us)]
+        self._boot_at: float | None = clock.now()  # announce at once
+        self.history: list[tuple[float, tuple[int, ...]]] = [(clock.now(), self.pulse_us)]
         self._decoder = Decoder()
-        self._last_valid = time.monotonic()
+        self._last_valid = clock.now()
         self._lock = threading.Lock()
         self._stop = threading.Event()
+        self._wake = clock.event()  # close() and dtr_reset() end the current wait
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)
         os.set_blocking(self._master, False)
         self.port = os.ttyname(self._slave)
-        self._thread = threading.Thread(target=self._run, name="board-emulator", daemon=True)
+        # bytes toward the board count as arrived once readable on the master side, bytes
+        # toward the host once readable on the slave side (the host's end of the same tty)
+        self._rx = clock.ledger(f"{self.port}>board", lambda: readable_bytes(self._master))
+        self._tx = clock.ledger(f"{self.port}>host", lambda: readable_bytes(self._slave))
+        self._thread = clock.thread(self._run, "board-emulator")
         self._thread.start()
 
     # ------------------------------------------------------------------ board logic
     def _set_pulses(self, pulses: tuple[int, ...]) -> None:
         if pulses != self.pulse_us:
             self.pulse_us = pulses
-            self.history.append((time.monotonic(), pulses))
+            self.history.append((self._clock.now(), pulses))
 
     def _handle(self, seq: int, msg: object, now: float) -> Telemetry | None:
         if isinstance(msg, Telemetry):  # not a host message: dropped and counted, as the
@@ -135,7 +143,8 @@ class BoardEmulator:
         with self._lock:
             self.armed = self.failsafe = False
             self._set_pulses((NEUTRAL_US,) * 4)
-            self._boot_at = time.monotonic() + boot_s
+            self._boot_at = self._clock.now() + boot_s
+        self._wake.set()
 
     def _watchdog(self, now: float) -> None:
         if self.armed and now - self._last_valid > self.watchdog_s:
@@ -143,15 +152,34 @@ class BoardEmulator:
             self.failsafe = True
             self._set_pulses((NEUTRAL_US,) * 4)
 
+    def _next_wait(self, now: float) -> float:
+        """Until the next thing the board does by itself (its boot announcement, its watchdog
+        firing, 1 ms after the limit as the firmware's 2 ms poll sees it), at most 50 ms [s]."""
+        t = 0.05
+        if self._boot_at is not None:
+            t = min(t, self._boot_at - now)
+        elif self.armed:
+            t = min(t, self._last_valid + self.watchdog_s + 0.001 - now)
+        return max(t, 0.0)
+
     def _run(self) -> None:
+        clock = self._clock
         while not self._stop.is_set():
+            with self._lock:
+                wait_s = self._next_wait(clock.now())
+            master = self._master
             try:
-                ready, _, _ = select.select([self._master], [], [], 0.002)
-                data = os.read(self._master, 512) if ready else b""
+                ready = clock.wait(self._wake, wait_s, fds=(master,) if master >= 0 else ())
+                self._wake.clear()
+                data = os.read(master, 512) if ready and master >= 0 else b""
+            except BlockingIOError:
+                data = b""
             except (OSError, ValueError):  # cable pulled: the board keeps its own watchdog
                 data = b""
-                time.sleep(0.002)
-            now = time.monotonic()
+                clock.sleep(0.002)
+            if data:
+                self._rx.add_got(len(data))
+            now = clock.now()
             with self._lock:
                 if self._boot_at is not None:
                     if now < self._boot_at:
@@ -167,7 +195,7 @@ class BoardEmulator:
                         frames = []
                     for seq, msg in frames:
                         self.frames += 1
-                        reply = self._handle(seq, msg, time.monotonic())
+                        reply = self._handle(seq, msg, clock.now())
                         if reply is not None:
                             self._send(encode_frame(reply, seq))
                 self._watchdog(now)
@@ -176,7 +204,7 @@ class BoardEmulator:
         if self.corrupt_tx:
             frame = frame[:2] + bytes([frame[2] ^ 0x40]) + frame[3:]
         try:
-            os.write(self._master, frame)
+            self._tx.add_sent(os.write(self._master, frame))
         except (BlockingIOError, OSError):
             pass  # host not reading: a UART would overrun too
 
@@ -184,7 +212,7 @@ class BoardEmulator:
     def inject(self, data: bytes) -> None:
         """Send raw bytes toward the host."""
         try:
-            os.write(self._master, data)
+            self._tx.add_sent(os.write(self._master, data))
         except OSError:
             pass
 
@@ -209,6 +237,7 @@ class BoardEmulator:
 
     def close(self) -> None:
         self._stop.set()
+        self._wake.set()
         self._thread.join(timeout=2.0)
         if self._master >= 0:
             self.pull_cable()

@@ -16,9 +16,9 @@ is a :class:`LinkError` naming it.
 from __future__ import annotations
 
 import threading
-import time
 from typing import Any
 
+from .clock import REAL, Clock
 from .protocol import Decoder, Heartbeat, Message, Telemetry, encode_frame
 
 __all__ = ["DEFAULT_BAUDRATE", "MEGA_RESET_WAIT_S", "PROBE_S", "BoardLink", "LinkError"]
@@ -47,6 +47,9 @@ class BoardLink:
             ``None``: :data:`MEGA_RESET_WAIT_S` for a device path, 0 (no wait) for a URL with a
             scheme (``socket://``, ``loop://``) or a pty of an emulator (``/dev/pts/``).
 
+    ``clock``: the time of the waits (default real; a ``VirtualClock`` in tests, for which
+    the link counts its bytes in the clock's ledgers of the pty, see ``clock.Ledger``).
+
     ``boot_telemetry`` is the board's first telemetry (``None`` when the link did not wait) and
     ``boot_s`` how long the wait took [s].
     """
@@ -60,10 +63,15 @@ class BoardLink:
         timeout_s: float = 0.005,
         write_timeout_s: float = 0.1,
         reset_wait_s: float | None = None,
+        clock: Clock = REAL,
     ) -> None:
         import serial  # the hw extra
 
         self.url, self.name = url, name
+        self._clock = clock
+        self._timeout_s = float(timeout_s)
+        self._tx = clock.ledger(f"{url}>board")  # what we write, until the board can read it
+        self._rx = clock.ledger(f"{url}>host")  # what the board wrote, until we read it
         self._seq = 0
         # re-entrant: the SIGINT handler sends neutral from the main thread, which may be
         # interrupted inside send()
@@ -75,6 +83,9 @@ class BoardLink:
             )
         except (serial.SerialException, OSError, ValueError) as e:
             raise LinkError(f"{name}: cannot open {url!r} ({e})") from None
+        self._rx.resync()  # opening the port flushed what the board had sent before
+        fd = getattr(self._port, "fd", None)
+        self._fd: int | None = fd if isinstance(fd, int) else None
         if reset_wait_s is None:
             reset_wait_s = (
                 0.0 if ("://" in url or url.startswith("/dev/pts/")) else MEGA_RESET_WAIT_S
@@ -90,23 +101,24 @@ class BoardLink:
         else:
             try:
                 self._port.reset_input_buffer()
-            except (serial.SerialException, OSError):
+                self._rx.resync()
+            except (serial.SerialException, OSError, TypeError):
                 pass
 
     def _first_telemetry(self, deadline: float) -> Telemetry | None:
-        while time.monotonic() < deadline:
+        while self._clock.now() < deadline:
             for _, msg in self.receive():
                 if isinstance(msg, Telemetry):
                     return msg
         return None
 
     def _await_boot(self, timeout_s: float) -> None:
-        t0 = time.monotonic()
+        t0 = self._clock.now()
         tel = self._first_telemetry(t0 + timeout_s)
         if tel is None:  # not reset (no DTR): a running board answers a probe
             self.send(Heartbeat())
-            tel = self._first_telemetry(time.monotonic() + PROBE_S)
-        self.boot_s = time.monotonic() - t0
+            tel = self._first_telemetry(self._clock.now() + PROBE_S)
+        self.boot_s = self._clock.now() - t0
         if tel is None:
             raise LinkError(
                 f"{self.name} ({self.url}): no telemetry within {timeout_s} s of opening (the "
@@ -122,8 +134,10 @@ class BoardLink:
         with self._lock:
             self._seq = (self._seq + 1) & 0xFFFF
             seq = self._seq
+            frame = encode_frame(msg, seq)
+            self._tx.add_sent(len(frame))
             try:
-                self._port.write(encode_frame(msg, seq))
+                self._port.write(frame)
             except (serial.SerialException, OSError) as e:
                 raise LinkError(f"{self.name} ({self.url}): write failed ({e})") from None
         return seq
@@ -132,20 +146,28 @@ class BoardLink:
         """Bytes as they are (fault injection in tests)."""
         import serial
 
+        self._tx.add_sent(len(data))
         try:
             self._port.write(data)
         except (serial.SerialException, OSError) as e:
             raise LinkError(f"{self.name} ({self.url}): write failed ({e})") from None
 
     def receive(self) -> list[tuple[int, Message]]:
-        """Frames that arrived (waits up to the read timeout for the first byte)."""
+        """Frames that arrived (waits up to the read timeout for the first byte, on the clock)."""
         import serial
 
         try:
             n = self._port.in_waiting
-            data = self._port.read(max(1, n))
-        except (serial.SerialException, OSError, TypeError) as e:
+            if self._fd is None:  # no descriptor (loop://): the port's own read timeout
+                data = self._port.read(max(1, n))
+            else:
+                if n == 0 and self._clock.wait(None, self._timeout_s, fds=(self._fd,)):
+                    # readable: data, or a dead line, whose read then fails as it should
+                    n = max(1, self._port.in_waiting)
+                data = self._port.read(n) if n else b""
+        except (serial.SerialException, OSError, TypeError, ValueError) as e:
             raise LinkError(f"{self.name} ({self.url}): read failed ({e})") from None
+        self._rx.add_got(len(data))
         return self.decoder.feed(data) if data else []
 
     def close(self) -> None:

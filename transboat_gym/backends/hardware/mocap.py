@@ -21,13 +21,13 @@ import math
 import socket
 import struct
 import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from ...sysid.motive import planar_state
+from .clock import REAL, Clock
 
 __all__ = ["FakeMotive", "MocapClient", "MocapConfig", "PoseFilter", "pose_to_motive"]
 
@@ -96,10 +96,15 @@ class MocapClient:
     """Latest pose of one rigid body. ``on_pose(t, q)`` is called for each valid frame."""
 
     def __init__(
-        self, config: MocapConfig, on_pose: Callable[[float, np.ndarray], None] | None = None
+        self,
+        config: MocapConfig,
+        on_pose: Callable[[float, np.ndarray], None] | None = None,
+        clock: Clock = REAL,
     ) -> None:
         import natnet  # the hw extra
 
+        self._clock = clock
+        self._frames_in = clock.ledger(f"natnet:{config.command_port}")  # FakeMotive's count
         self.config = config
         self._filter = PoseFilter(config.alpha, config.beta)
         self._lock = threading.Lock()
@@ -127,7 +132,8 @@ class MocapClient:
         self._client.run_async()
 
     def _frame(self, frame: object) -> None:
-        now = time.monotonic()
+        now = self._clock.now()
+        self._frames_in.add_got(1)
         for rb in getattr(frame, "rigid_bodies", None) or ():
             if rb.id_num != self.config.rigid_body_id:
                 continue
@@ -147,7 +153,7 @@ class MocapClient:
 
     def fault(self, now: float | None = None) -> tuple[str, str] | None:
         """``(fault, detail)`` or ``None``: ``tracking_lost`` or ``pose_stale``."""
-        now = time.monotonic() if now is None else now
+        now = self._clock.now() if now is None else now
         with self._lock:
             if not self.tracking_valid:
                 return (
@@ -165,6 +171,7 @@ class MocapClient:
             return None if self.q is None else self.q.copy()
 
     def close(self) -> None:
+        self._frames_in.close()  # frames still coming are no longer waited for
         self._client.shutdown()
 
 
@@ -179,7 +186,9 @@ class FakeMotive:
         pose_fn: Callable[[], tuple[float, float, float]],
         rate_hz: float = 120.0,
         rigid_body_id: int = 1,
+        clock: Clock = REAL,
     ) -> None:
+        self._clock = clock
         self.pose_fn = pose_fn
         self.period = 1.0 / rate_hz
         self.rigid_body_id = rigid_body_id
@@ -189,10 +198,12 @@ class FakeMotive:
         self._sock.bind(("127.0.0.1", 0))
         self._sock.settimeout(0.0)
         self.command_port = self._sock.getsockname()[1]
+        # frames sent until the client's callback took them (time waits for frames in flight)
+        self._frames_out = clock.ledger(f"natnet:{self.command_port}", lambda: 0)
         self._client: tuple[str, int] | None = None
         self._frame = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="fake-motive", daemon=True)
+        self._stop = clock.event()
+        self._thread = clock.thread(self._run, "fake-motive")
         self._thread.start()
 
     def config(self, **overrides: object) -> MocapConfig:
@@ -219,11 +230,11 @@ class FakeMotive:
                             1 if self.tracking_valid else 0)  # fmt: skip
         body += struct.pack("<III", 0, 0, 0)  # skeletons, labeled markers, force plates
         body += struct.pack("<I", 0)  # devices
-        body += struct.pack("<IIdQQQH", 0, 0, time.monotonic(), 0, 0, 0, 0)  # suffix
+        body += struct.pack("<IIdQQQH", 0, 0, self._clock.now(), 0, 0, 0, 0)  # suffix
         return self._packet(NAT_FRAMEOFDATA, body)
 
     def _run(self) -> None:
-        next_t = time.monotonic()
+        next_t = self._clock.now()
         while not self._stop.is_set():
             while True:
                 try:
@@ -235,17 +246,20 @@ class FakeMotive:
                     self._sock.sendto(self._server_info(), addr)
                 elif self._client is None:
                     self._client = addr
-            now = time.monotonic()
+            now = self._clock.now()
             if now >= next_t:
                 next_t += self.period
                 if next_t < now:
                     next_t = now + self.period
                 if self._client is not None and not self.frozen:
                     try:
-                        self._sock.sendto(self._data_frame(*self.pose_fn()), self._client)
+                        frame = self._data_frame(*self.pose_fn())
+                        self._frames_out.add_sent(1)
+                        self._sock.sendto(frame, self._client)
                     except OSError:
-                        pass
-            time.sleep(min(0.002, max(0.0, next_t - time.monotonic())))
+                        self._frames_out.add_got(1)  # not sent: not in flight
+            wait_s = max(0.0, next_t - self._clock.now())  # a request wakes it sooner
+            self._clock.wait(self._stop, wait_s, fds=(self._sock,))
 
     def close(self) -> None:
         self._stop.set()

@@ -13,18 +13,23 @@ Time scale: the physics, the Motive stream and the backend's control pacing all 
 ``time_scale`` times faster than real time (``dt / time_scale`` of wall time per control
 step), so a 80 s tracking lap takes 10 s at ``time_scale = 8``. The safety timeouts that are
 properties of the boards (the 250 ms link watchdog) stay in wall time.
+
+``clock``: every part's time (default the real monotonic clock). With a
+:class:`~.clock.VirtualClock` (tests) the whole twin, the backend given the same clock
+(``make_hardware_env(..., clock=clock)``) and the test's thread share one simulated time that
+moves only while all of them wait: a loaded machine slows the run down but changes no event's
+time, and ``time_scale`` is best left at 1.
 """
 
 from __future__ import annotations
 
-import threading
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..base import Pacer
 from ..sim import SimBackend
+from .clock import REAL, Clock
 from .emulator import BoardEmulator
 from .magnet import MagnetEmulator
 from .mocap import FakeMotive
@@ -35,7 +40,7 @@ __all__ = ["DigitalTwin"]
 class DigitalTwin:
     """Args: ``q0 (6,)`` start state, ``l0`` [m], ``time_scale``, ``physics_dt`` [s] of
     simulated time per physics step, ``mocap_rate_hz`` (simulated time), ``magnet``,
-    ``servo_deg`` (the config's map of the expansion to servo angles)."""
+    ``servo_deg`` (the config's map of the expansion to servo angles), ``clock``."""
 
     def __init__(
         self,
@@ -47,19 +52,24 @@ class DigitalTwin:
         mocap_rate_hz: float = 100.0,
         magnet: bool = False,
         servo_deg: tuple[float, float] = (0.0, 180.0),
+        clock: Clock = REAL,
     ) -> None:
+        import threading
+
+        self.clock = clock
         self.time_scale = float(time_scale)
         self.servo_deg = servo_deg
         self.plant = SimBackend(dt=physics_dt)
         self.plant.reset(np.asarray(q0, dtype=np.float64), l0)
         self._lock = threading.Lock()
+        self.physics_steps = 0
         boot = round(100 * servo_deg[0] + 100 * (servo_deg[1] - servo_deg[0]) * l0 / 0.5)
-        self.thruster_board = BoardEmulator()
-        self.servo_board = BoardEmulator(boot_angle_cdeg=boot)
-        self.motive = FakeMotive(self.pose, rate_hz=mocap_rate_hz * self.time_scale)
+        self.thruster_board = BoardEmulator(clock=clock)
+        self.servo_board = BoardEmulator(boot_angle_cdeg=boot, clock=clock)
+        self.motive = FakeMotive(self.pose, rate_hz=mocap_rate_hz * self.time_scale, clock=clock)
         self.magnet = MagnetEmulator() if magnet else None
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="twin-physics", daemon=True)
+        self._stop = clock.event()
+        self._thread = clock.thread(self._run, "twin-physics")
         self._thread.start()
 
     def pose(self) -> tuple[float, float, float]:
@@ -72,9 +82,12 @@ class DigitalTwin:
         return float(np.clip((angle_cdeg / 100.0 - d0) / (d1 - d0) * 0.5, 0.0, 0.5))
 
     def _run(self) -> None:
-        pacer = Pacer(self.plant.dt, self.time_scale)
-        while not self._stop.is_set():
-            pacer.wait()
+        clock, period = self.clock, self.plant.dt / self.time_scale
+        next_t = clock.now() + period
+        while not clock.wait(self._stop, next_t - clock.now()):
+            # a tick missed entirely is skipped, not caught up (as the backend's Pacer)
+            next_t = max(next_t + period, clock.now())
+            self.physics_steps += 1
             pulses = self.thruster_board.pulse_us
             l_cmd = self.expansion_of(self.servo_board.angle_cdeg[0])
             magnet = self.magnet is not None and self.magnet.on
