@@ -115,6 +115,8 @@ def test_unsettled_ledger_gives_up_after_the_settle_timeout():
         led.add_sent(1)  # a byte that never arrives
         clock.sleep(1.0)
         assert clock.now() == 1.0 and clock.settle_timeouts == 1
+        clock.sleep(1.0)  # the lost byte was written off: no second wait
+        assert clock.now() == 2.0 and clock.settle_timeouts == 1
 
 
 def test_a_non_participant_does_not_hold_time():

@@ -53,6 +53,7 @@ class HardwareBackend:
             cfg = cfg.replace(mocap=replace(cfg.mocap, time_scale=cfg.time_scale))
         self.config: HardwareConfig = cfg
         self.dt = check_dt(dt)
+        self._angles = self._angles_for(0.0)  # a servo map the servos cannot follow: before any I/O
         self.time_scale = cfg.time_scale
         self._map = propulsion.PropulsionMap.default()
         self._closed = False
@@ -106,7 +107,6 @@ class HardwareBackend:
         self.pacer = Pacer(self.dt, self.time_scale, clock)
         self._t_reset = clock.now()
         self._last_cmd: Command | None = None
-        self._angles = self._angles_for(0.0)
         self._prev_sigint: Any = None
         if threading.current_thread() is threading.main_thread():
             self._prev_sigint = signal.signal(signal.SIGINT, self._sigint)

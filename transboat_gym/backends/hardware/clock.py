@@ -327,13 +327,16 @@ class VirtualClock:
             w = self._waiters.get(p)
             if w is None or self._ready(w) is not None:
                 return _SLICE_S  # someone runs: it will wait again, and look then
-        if not all(led.settled() for led in self._ledgers.values()):
+        unsettled = [led for led in self._ledgers.values() if not led.settled()]
+        if unsettled:
             t = time.monotonic()
             if self._unsettled_since is None:
                 self._unsettled_since = t
             if t - self._unsettled_since < self.settle_timeout_s:
                 return _SETTLE_POLL_S
             self.settle_timeouts += 1
+            for led in unsettled:  # bytes lost for good (a flushed buffer): count them once
+                led.resync()
         self._unsettled_since = None
         deadline = min((w.deadline for w in self._waiters.values()), default=math.inf)
         if not math.isfinite(deadline) or deadline <= self._now:

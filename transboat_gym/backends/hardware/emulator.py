@@ -203,18 +203,23 @@ class BoardEmulator:
     def _send(self, frame: bytes) -> None:
         if self.corrupt_tx:
             frame = frame[:2] + bytes([frame[2] ^ 0x40]) + frame[3:]
+        self._write(frame)
+
+    def _write(self, data: bytes) -> None:
+        # counted before the write: once written the host may read (and count) it at once
+        self._tx.add_sent(len(data))
+        written = 0
         try:
-            self._tx.add_sent(os.write(self._master, frame))
+            written = os.write(self._master, data)
         except (BlockingIOError, OSError):
             pass  # host not reading: a UART would overrun too
+        if written < len(data):
+            self._tx.add_got(len(data) - written)  # never sent: not in flight
 
     # ------------------------------------------------------------------ faults for tests
     def inject(self, data: bytes) -> None:
         """Send raw bytes toward the host."""
-        try:
-            self._tx.add_sent(os.write(self._master, data))
-        except OSError:
-            pass
+        self._write(data)
 
     def pull_cable(self) -> None:
         """Close the line as an unplugged USB port would (the host's reads and writes fail);
