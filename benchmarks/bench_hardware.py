@@ -15,6 +15,13 @@ and the sender thread's jitter. Prints figures; asserts nothing.
   the pty has none, so this is the host + emulator software path.
 * sender jitter: the sender thread's period (50 Hz) measured from the emulator's receive times
   of consecutive THRUST frames; the deviation from 20 ms, median, p99 and max [ms].
+* watchdog reaction in wall time: the emulated board's 250 ms link watchdog, from the last
+  acknowledged THRUST until the board set neutral; and the host's own reaction through the
+  twin, a policy that stops calling step() until the board is at neutral (the 0.3 s step
+  timeout plus the sender's tick). The tests check these on a virtual clock; here is what a
+  real, possibly loaded, machine adds.
+* the sender after a link fault: ticks per second and log lines per second once a board's
+  cable is pulled (50 and 0 when it keeps its period and owes nothing more).
 """
 
 from __future__ import annotations
@@ -201,6 +208,99 @@ def _sender_jitter(twin, backend, seconds: float) -> np.ndarray:
     return 1e3 * np.abs(periods - sup.period)
 
 
+def bench_watchdog(trials: int) -> None:
+    from transboat_gym.backends.hardware.emulator import BoardEmulator
+    from transboat_gym.backends.hardware.link import BoardLink
+
+    reactions = []
+    with BoardEmulator() as em:
+        link = BoardLink(em.port, "board")
+        try:
+            for k in range(trials):
+                link.send(p.Arm())
+                seq = link.send(p.Thrust((1600 + k % 50,) * 4))
+                t_last, deadline = None, time.monotonic() + 1.0
+                while t_last is None and time.monotonic() < deadline:
+                    if any(s == seq for s, _ in link.receive()):
+                        t_last = time.monotonic()
+                deadline = time.monotonic() + 2.0
+                while em.pulse_us != (1500,) * 4 and time.monotonic() < deadline:
+                    time.sleep(0.0005)
+                if t_last is not None and em.pulse_us == (1500,) * 4:
+                    reactions.append(em.history[-1][0] - t_last)
+        finally:
+            link.close()
+    ms = 1e3 * np.array(reactions)
+    print(
+        f"board link watchdog, wall time (n = {len(ms)}; limit 250 ms): median "
+        f"{np.median(ms):.1f} ms, p99 {np.percentile(ms, 99):.1f} ms, max {ms.max():.1f} ms"
+    )
+
+
+def bench_step_timeout(trials: int) -> None:
+    import transboat_gym  # noqa: F401
+    from transboat_gym.backends import make_hardware_env
+    from transboat_gym.backends.hardware import HardwareFault
+    from transboat_gym.backends.hardware.twin import DigitalTwin
+
+    reactions = []
+    push = np.array([0.0, 0.3, 0.0, 0.3], dtype=np.float32)
+    with DigitalTwin(time_scale=1.0) as twin:
+        env = make_hardware_env("TransBoat/Tracking-v0", twin.config(), reset_noise_m=0.0)
+        try:
+            for _ in range(trials):
+                env.reset()
+                for _ in range(3):
+                    env.step(push)
+                t = time.monotonic()  # the policy stops here
+                deadline = t + 2.0
+                board = twin.thruster_board
+                while board.pulse_us != (1500,) * 4 and time.monotonic() < deadline:
+                    time.sleep(0.0005)
+                dt = board.time_to_neutral(t)
+                if dt is not None:
+                    reactions.append(dt)
+                try:
+                    env.step(push)
+                except HardwareFault:
+                    pass
+        finally:
+            env.close()
+    ms = 1e3 * np.array(reactions)
+    print(
+        f"step timeout through the twin, wall time (n = {len(ms)}; 300 ms timeout + a 20 ms "
+        f"tick): policy stops -> neutral median {np.median(ms):.1f} ms, max {ms.max():.1f} ms"
+    )
+
+
+def bench_after_link_fault(seconds: float) -> None:
+    from transboat_gym.backends.hardware.emulator import BoardEmulator
+    from transboat_gym.backends.hardware.link import BoardLink
+    from transboat_gym.backends.hardware.safety import Supervisor
+
+    boards = [BoardEmulator(), BoardEmulator()]
+    links = [BoardLink(b.port, n) for b, n in zip(boards, ("thrusters", "servos"), strict=True)]
+    events: list[str] = []
+    sup = Supervisor(*links, log=lambda kind, **f: events.append(kind))
+    try:
+        sup.arm()
+        sup.command((1600,) * 4, (9000,) * 4)
+        time.sleep(0.1)
+        boards[0].pull_cable()
+        time.sleep(0.2)
+        c0, n0, t0 = sup.cycles, len(events), time.monotonic()
+        time.sleep(seconds)
+        dt = time.monotonic() - t0
+        print(
+            f"sender after a link fault ({sup.fault.fault.value if sup.fault else 'none'}): "
+            f"{(sup.cycles - c0) / dt:.1f} ticks/s, {(len(events) - n0) / dt:.1f} log lines/s"
+        )
+    finally:
+        sup.stop()
+        for x in (*links, *boards):
+            x.close()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=2.0, help="per measurement [s]")
@@ -214,6 +314,9 @@ def main() -> None:
         return
     bench_latency(args.seconds)
     bench_twin_step(args.seconds)
+    bench_watchdog(max(3, int(args.seconds * 3)))
+    bench_step_timeout(max(2, int(args.seconds * 2)))
+    bench_after_link_fault(args.seconds)
 
 
 if __name__ == "__main__":
