@@ -125,7 +125,7 @@ def bench_twin_step(seconds: float) -> None:
         env = make_hardware_env("TransBoat/Tracking-v0", twin.config(), reset_noise_m=0.0)
         try:
             env.reset(seed=0)
-            backend = env.unwrapped.core.backend
+            backend = env.unwrapped.backend  # the HardwareBackend
             lates, push = [], np.array([0.0, 0.2, 0.0, 0.2], dtype=np.float32)
             wait = backend.pacer.wait
 
@@ -268,8 +268,9 @@ def bench_step_timeout(trials: int) -> None:
             env.close()
     ms = 1e3 * np.array(reactions)
     print(
-        f"step timeout through the twin, wall time (n = {len(ms)}; 300 ms timeout + a 20 ms "
-        f"tick): policy stops -> neutral median {np.median(ms):.1f} ms, max {ms.max():.1f} ms"
+        f"step timeout through the twin, wall time (n = {len(ms)}; 300 ms after the last "
+        f"command, sent one 100 ms step before the policy stopped, + a 20 ms tick): policy "
+        f"stops -> neutral median {np.median(ms):.1f} ms, max {ms.max():.1f} ms"
     )
 
 
