@@ -136,7 +136,7 @@ def test_bad_set_points_fail_in_the_caller_and_the_sender_lives(rig_of, clock):
 def test_a_servo_map_beyond_the_servos_range_is_an_error_before_the_boat_moves(clock):
     with DigitalTwin(clock=clock) as twin:
         # 700-800 deg: angles of 70000-80000 cdeg, beyond what the frame (uint16) can carry
-        with pytest.raises(ValueError, match=r"servo_deg.*0-180 deg"):
+        with pytest.raises(ValueError, match=r"servo_deg.*\[0, 180\] deg"):
             make_hardware_env(
                 "TransBoat/Tracking-v0", twin.config(servo_deg=(700.0, 800.0)), clock=clock
             )
