@@ -348,7 +348,8 @@ ONE_BOAT_INPUTS = [
     {"q": np.zeros(6, dtype=np.float32)},
     {"q": np.zeros(12)[::2]},
     {"f": np.zeros(4, dtype=np.int64)},
-    {"q": np.array([1.7e308, 0.0, 0.0, 1e308, 0.0, 0.0])},  # overflows: no error
+    {"q": np.array([1.7e308, 0.0, 0.0, 1e308, 0.0, 0.0])},  # overflows: an error
+    {"dt": 10.0},  # above the stability limit
     {"q": [0.1, 0.2, 0.3, 0.0, 0.0, 0.0]},
 ]
 
@@ -376,12 +377,16 @@ def test_one_boat_fast_path_is_the_checked_path(bad: dict) -> None:
         assert np.array_equal(fast, slow, equal_nan=True) and fast.shape == (6,)
 
 
-def test_step_returns_an_overflow_like_the_reference() -> None:
+def test_step_reports_an_overflow_the_reference_returns() -> None:
+    """A state that overflows in one step is an error (issue 15), where the unchecked
+    reference returns the inf."""
     q = np.array([1.7e308, 0.0, 0.0, 1e308, 0.0, 0.0])  # finite, but x overflows in one step
     with np.errstate(all="ignore"):
         ref = fossen.step_reference(q, np.zeros(4), 0.1, 0.05)
-    for out in (step(q, np.zeros(4), 0.1, 0.05), step(q[None], np.zeros(4), 0.1, 0.05)[0]):
-        assert not np.isfinite(out[0]) and not np.isfinite(ref[0])  # and no ValueError
+    assert not np.isfinite(ref[0])
+    for qq in (q, q[None]):
+        with np.errstate(all="ignore"), pytest.raises(ValueError, match="state is not finite"):
+            step(qq, np.zeros(4), 0.1, 0.05)
 
 
 # ---------------------------------------------------------------------------- build contracts

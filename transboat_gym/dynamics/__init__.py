@@ -55,6 +55,14 @@ from .propulsion import (
     pulse_us_to_force,
 )
 from .sensors import MocapSensor, SensorState, sensor_measure, sensor_reset
+from .stability import (
+    RK4_REAL_LIMIT,
+    NonFiniteStateError,
+    StabilityLimit,
+    check_stable_dt,
+    stability_limit,
+    terminal_speeds,
+)
 from .thrusters import (
     DEFAULT_THRUST_TIME_CONSTANT_S,
     ThrusterDynamics,
@@ -85,6 +93,7 @@ __all__ = [
     "PAPER_PARAMS",
     "POOL_TURBULENT",
     "PWM_PERIOD_US",
+    "RK4_REAL_LIMIT",
     "US_PER_COMMAND",
     "AttitudeParams",
     "Current",
@@ -93,6 +102,7 @@ __all__ = [
     "JonswapSea",
     "Measurement",
     "MocapSensor",
+    "NonFiniteStateError",
     "PlantConfig",
     "PlantState",
     "PropulsionMap",
@@ -100,6 +110,7 @@ __all__ = [
     "RegularWave",
     "ScissorMechanism",
     "SensorState",
+    "StabilityLimit",
     "ThrusterDynamics",
     "ThrusterLimits",
     "TransBoatParams",
@@ -110,6 +121,7 @@ __all__ = [
     "attitude_step",
     "boat_length",
     "body_forces",
+    "check_stable_dt",
     "command_to_force",
     "command_to_pulse_us",
     "coriolis",
@@ -140,9 +152,11 @@ __all__ = [
     "rotation",
     "sensor_measure",
     "sensor_reset",
+    "stability_limit",
     "step",
     "step_plant",
     "step_reference",
+    "terminal_speeds",
     "thrust_heel",
     "wave_elevation",
     "wave_forces",

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..validation import as_float_array, check_dt, check_finite, check_last_axis
 from .params import PAPER_PARAMS, TransBoatParams
+from .stability import NonFiniteStateError, check_stable_dt, paper_limit
 
 __all__ = ["load_kernels", "step", "step_plant"]
 
@@ -34,11 +35,11 @@ _ZERO = {3: np.zeros((1, 3)), 2: np.zeros((1, 2))}
 
 _kernels: Any = None
 _F64 = np.dtype(np.float64)
-_NDARRAY, _INF, _empty = np.ndarray, math.inf, np.empty  # module constants: fewer lookups
+_NDARRAY, _empty = np.ndarray, np.empty  # module constants: fewer lookups
 #: What the last one-boat :func:`step` with shared parameters took from them, so that the next
 #: with the same object skips every lookup:
-#: ``[params, coef (6, K), L0, l_min_m, l_max_m, kernels.paper_step_single_into]``.
-_ONE_BOAT: list[Any] = [None, None, 0.0, 0.0, 0.0, None]
+#: ``[params, coef (6, K), L0, l_min_m, l_max_m, kernels.paper_step_single_into, dt_max_s]``.
+_ONE_BOAT: list[Any] = [None, None, 0.0, 0.0, 0.0, None, 0.0]
 
 
 def load_kernels() -> Any:
@@ -124,6 +125,7 @@ def _prepare(
     try:
         l = _check_expansion(l, params)
         dt = check_dt(dt)
+        check_stable_dt(dt, params)
     except ValueError:
         _check_finite_inputs(q, f)
         raise
@@ -133,6 +135,25 @@ def _prepare(
 def _check_finite_inputs(q: np.ndarray, f: np.ndarray) -> None:
     check_finite(q, "q")
     check_finite(f, "f")
+
+
+def _check_result(
+    out: np.ndarray, q: np.ndarray, f: np.ndarray, dt: float, params: TransBoatParams
+) -> None:
+    """After a kernel reported a non-finite result: the inputs' error if one of them is not
+    finite, else a :class:`NonFiniteStateError` if ``out`` is not (a finite ``out`` was a
+    harmless overflow of the kernel's check sum)."""
+    _check_finite_inputs(q, f)
+    if np.isfinite(out).all():
+        return
+    q, f = np.asarray(q), np.asarray(f)
+    raise NonFiniteStateError(
+        f"the new state is not finite: the RK4 step diverged (dt = {dt:g} s, largest |f| = "
+        f"{float(np.abs(f).max(initial=0.0)):.4g} N, largest |q| = "
+        f"{float(np.abs(q).max(initial=0.0)):.4g}); dt's stability limit for these "
+        f"parameters is {paper_limit(params).dt_max_s:.4g} s, and forces and velocities must "
+        "stay physical (the thruster limits are about 20 N)"
+    )
 
 
 def _broadcast_error(shapes: dict[str, tuple[int, ...]], q: np.ndarray, f: np.ndarray) -> None:
@@ -158,8 +179,11 @@ def step(q: Any, f: Any, l: Any, dt: float, params: TransBoatParams = PAPER_PARA
         :func:`.fossen.step_reference` to ~1e-15 relative (the kernels' rounding differs).
 
     Raises:
-        ValueError: naming the argument, for a wrong shape, a NaN/inf entry, ``l`` out of range
-            or a non-positive ``dt``.
+        ValueError: naming the argument, for a wrong shape, a NaN/inf entry, ``l`` out of range,
+            a non-positive ``dt`` or one above the RK4 stability limit of ``params``
+            (``dynamics.stability``; about 3.07 s for Table II).
+        NonFiniteStateError: (a ``ValueError``) the new state is not finite although the inputs
+            are (a force or velocity far beyond the physical, e.g. ``1e308 N``).
     """
     one = _ONE_BOAT
     if (  # the one-boat fast path: exactly what the checks below let through to the same call
@@ -169,7 +193,7 @@ def step(q: Any, f: Any, l: Any, dt: float, params: TransBoatParams = PAPER_PARA
         and type(l) is float
         and type(dt) is float
         and one[3] <= l <= one[4]
-        and 0.0 < dt < _INF
+        and 0.0 < dt <= one[6]
         and q.shape == (6,)
         and f.shape == (4,)
         and q.dtype is _F64
@@ -179,7 +203,7 @@ def step(q: Any, f: Any, l: Any, dt: float, params: TransBoatParams = PAPER_PARA
     ):
         out = _empty(6)
         if one[5](q, f, l, dt, one[1], one[2], out):
-            _check_finite_inputs(q, f)  # NaN or inf somewhere (or a harmless overflow)
+            _check_result(out, q, f, dt, params)  # NaN or inf somewhere (or a harmless overflow)
         return out
     q, f, l, dt = _prepare(q, f, l, dt, params)
     lshape = np.shape(l)
@@ -187,8 +211,11 @@ def step(q: Any, f: Any, l: Any, dt: float, params: TransBoatParams = PAPER_PARA
     if q.ndim == 1 and f.ndim == 1 and not lshape and not pshape:
         out, kernel = np.empty(6), _kernels.paper_step_single_into
         if kernel(_plain(q), _plain(f), float(l), dt, coef[0], L0, out):
-            _check_finite_inputs(q, f)  # NaN or inf somewhere (or a harmless overflow)
-        _ONE_BOAT[:] = (params, coef[0], L0, params.l_min_m, params.l_max_m, kernel)
+            _check_result(out, q, f, dt, params)  # NaN or inf somewhere (or a harmless overflow)
+        _ONE_BOAT[:] = (
+            params, coef[0], L0, params.l_min_m, params.l_max_m, kernel,
+            paper_limit(params).dt_max_s,
+        )  # fmt: skip
         return out
     shapes = {"q": q.shape[:-1], "f": f.shape[:-1], "l": lshape, "params": pshape}
     batch = _batch_shape(*shapes.values())
@@ -204,7 +231,7 @@ def step(q: Any, f: Any, l: Any, dt: float, params: TransBoatParams = PAPER_PARA
         _rows(q, batch, n), _rows(f, batch, n), _lanes(l, batch, n), dt, coef, L0, out.reshape(n, 6)
     )
     if bad:
-        _check_finite_inputs(q, f)
+        _check_result(out, q, f, dt, params)
     return out
 
 
@@ -267,5 +294,5 @@ def step_plant(
     ]
     q2, f2, l2 = _rows(q, batch, n), _rows(f, batch, n), _lanes(l, batch, n)
     if load_kernels().plant_step_aos(q2, f2, l2, dt, coef, L0, *ext, out.reshape(n, 6)):
-        _check_finite_inputs(q, f)
+        _check_result(out, q, f, dt, params)
     return out
