@@ -239,7 +239,7 @@ def test_rgb_array_render():
         ({"fidelity": "exact"}, "unknown fidelity 'exact'; valid ones are"),
         ({"dt": -0.1}, "dt must be a positive number"),
         ({"colour": "red"}, "unknown option 'colour'; valid ones are"),
-        ({"randomize": 1.5}, r"randomize must be a relative scale in \[0, 1\)"),
+        ({"randomize": 1.5}, r"randomize must be a relative scale, a number in \[0, 0.5\]"),
     ],
 )
 def test_bad_options_raise(kwargs, match):

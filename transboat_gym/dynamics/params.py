@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -33,6 +34,7 @@ from ..validation import (
 __all__ = [
     "HYDRO_NAMES",
     "PAPER_PARAMS",
+    "RANDOMIZE_MAX",
     "Hydro",
     "TransBoatParams",
     "load_params",
@@ -50,6 +52,13 @@ _TABLE_II: dict[str, tuple[float, float, float]] = {
     "Yv": (-1.01327442, 9.75583033, 19.79519544),
     "Nr": (0.21534853, 1.19699306, 2.27478185),
 }
+
+#: The largest relative scale :meth:`TransBoatParams.randomize` draws factors with: masses and
+#: damping stay within a factor 2 of the nominal (at least half of it: positive with a margin),
+#: and the fastest mode at most 3 times as fast (``(1 + s) / (1 - s)``), which the envs' ``dt``
+#: is checked against (``dynamics.stability``). Beyond it, ``randomize = 0.99`` drew boats
+#: 100 times lighter and reached ``|u| = 1e8 m/s``.
+RANDOMIZE_MAX = 0.5
 
 _UNITS = {"m1": "kg", "m2": "kg", "m3": "kg m^2", "Xu": "kg/s", "Yv": "kg/s", "Nr": "kg m^2/s"}
 _SCALAR_FIELDS = ("thruster_offset_m", "l_min_m", "l_max_m")
@@ -76,6 +85,20 @@ def _horner(coef: np.ndarray, l: np.ndarray) -> np.ndarray:
     for k in range(1, coef.shape[-1]):
         val = val * l + coef[..., k]
     return val
+
+
+def check_scale(value: Any, name: str = "randomize") -> float:
+    """A randomisation's relative scale as a float in ``[0, RANDOMIZE_MAX]``, or a
+    ``ValueError`` naming ``name`` and the allowed range (a string, a bool, NaN, a negative or
+    too large value)."""
+    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    s = float(value) if ok else math.nan
+    if not 0.0 <= s <= RANDOMIZE_MAX:  # also false for NaN
+        raise ValueError(
+            f"{name} must be a relative scale, a number in [0, {RANDOMIZE_MAX}] (masses and "
+            f"damping drawn within a factor 1 +- scale of the nominal), got {value!r}"
+        )
+    return s
 
 
 def _freeze(arr: np.ndarray) -> np.ndarray:
@@ -199,7 +222,8 @@ class TransBoatParams:
         The factor is drawn per boat and per parameter (uniformly, from ``rng``) and scales the
         whole polynomial, so each randomised function keeps its shape and stays positive.
         ``m1 = m2`` and ``Xu = Yv`` stay equal where they are equal here (the hull's symmetry).
-        ``scale`` is one number or a dict per parameter name.
+        ``scale`` is one number or a dict per parameter name, each in ``[0, RANDOMIZE_MAX]``
+        (0.5: :func:`check_scale`).
         """
         if not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
@@ -213,9 +237,7 @@ class TransBoatParams:
         reject_unknown(scales, HYDRO_NAMES, "parameter name in scale")
         factors: dict[str, np.ndarray] = {}
         for name in HYDRO_NAMES:
-            s = float(scales.get(name, 0.0))
-            if not 0.0 <= s < 1.0:
-                raise ValueError(f"scale for {name} must be in [0, 1), got {s}")
+            s = check_scale(scales.get(name, 0.0), f"scale for {name}")
             twin = {"m2": "m1", "Yv": "Xu"}.get(name)
             if (
                 twin is not None

@@ -31,7 +31,8 @@ from ..dynamics import kernels, mechanism, propulsion
 from ..dynamics import plant as plant_mod
 from ..dynamics import waves as waves_mod
 from ..dynamics.attitude import AttitudeParams
-from ..dynamics.params import HYDRO_NAMES, TransBoatParams, load_params
+from ..dynamics.params import HYDRO_NAMES, TransBoatParams, check_scale, load_params
+from ..dynamics.stability import check_stable_dt
 from ..render.scene import BoatView
 from ..validation import check_dt, check_positive
 from .actions import check_action_batch, decode_actions, non_finite_error, tick
@@ -96,9 +97,7 @@ class BoatBatch:
             raise ValueError(
                 "params must be one boat's parameters; use randomize= for per-env variation"
             )
-        self.randomize = float(randomize)
-        if not 0.0 <= self.randomize < 1.0:
-            raise ValueError(f"randomize must be a relative scale in [0, 1), got {randomize!r}")
+        self.randomize = check_scale(randomize, "randomize")
         self.action_names = (
             ("f1", "f2", "f3", "f4")
             + (("expansion",) if self.form.free else ())
@@ -138,8 +137,21 @@ class BoatBatch:
             )
         elif attitude:  # roll and pitch wanted in calm water too (heel from the thrusters)
             self.plant = plant_mod.PlantConfig(params=self.params, attitude=AttitudeParams())
+        self._check_stable()
         self.backend: BatchBackend
         self.use_backend(KernelBackend() if self.plant is None else PlantBackend(self.plant))
+
+    def _check_stable(self) -> None:
+        """``dt`` (the plant's sub-step) against the RK4 stability limit of the parameters, over
+        the randomisation's range and, with quadratic drag, at full-thrust speed: a
+        ``ValueError`` naming the limit (``dynamics.stability``)."""
+        plant = self.plant
+        check_stable_dt(
+            self.dt, self.params, name="dt", scale=self.randomize,
+            substeps=1 if plant is None else plant.substeps,
+            drag=None if plant is None else plant.drag,
+            force_max_n=float(max(self.f_pos.sum(), self.f_neg.sum())),
+        )  # fmt: skip
 
     def use_backend(self, backend: BatchBackend) -> None:
         """Advance the boats with ``backend`` from now on (the simulated one of the options is

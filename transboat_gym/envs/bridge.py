@@ -31,6 +31,7 @@ from .actions import check_action_batch
 from .base import CoreEnv, CoreVectorEnv
 from .boats import BoatBatch
 from .options import parse_instance
+from .physics import diverged
 from .spec import BoatSpec, ObsMode, describe
 
 __all__ = ["BridgeCore", "BridgeEnv", "BridgeVectorEnv"]
@@ -179,10 +180,11 @@ class BridgeCore(BoatBatch):
         )  # fmt: skip
         # nothing pulls anywhere: the fast paper kernel (bit-equal to the tau_ext one with zeros)
         self.apply(a, rngs, skip, self._tau if forced else None)
-        kernels.plant_step_soa(
+        if kernels.plant_step_soa(
             self.qb, _NO_THRUST, _NO_EXPANSION, self.dt, self._coef_block, 0.0, self._tau_b,
             _NO_CURRENT, self._quad_block, self.qb,
-        )  # fmt: skip
+        ):  # fmt: skip
+            raise diverged(self.qb, self.t, self.dt)
         flags = task.bridge_transition(
             self.q, self.l, self.attitude, self.f, self.action, self._closing0, 4, self.mag_col,
             self.qb, self.state, self.placed, self.place_err, self.slots, self.coef,

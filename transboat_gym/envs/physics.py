@@ -17,6 +17,7 @@ batch's state. ``docs/design/backends.md`` gives the order of a step.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -25,12 +26,20 @@ from ..dynamics import kernels, sensors
 from ..dynamics import plant as plant_mod
 from ..dynamics import waves as waves_mod
 from ..dynamics.params import HYDRO_NAMES
+from ..dynamics.stability import NonFiniteStateError
 from .actions import servo_expansion
 
 if TYPE_CHECKING:
     from .boats import BoatBatch
 
-__all__ = ["FIELD_ARRAYS", "BatchBackend", "KernelBackend", "PlantBackend", "servo_step"]
+__all__ = [
+    "FIELD_ARRAYS",
+    "BatchBackend",
+    "KernelBackend",
+    "PlantBackend",
+    "diverged",
+    "servo_step",
+]
 
 _paper_step_soa = kernels.paper_step_soa
 _ZERO2 = np.zeros((2, 1))
@@ -92,6 +101,19 @@ class BatchBackend(Protocol):
         ...
 
 
+def diverged(q: np.ndarray, t: np.ndarray, dt: float) -> NonFiniteStateError:
+    """The error of a step that left the state ``q (6, N)`` of some envs not finite (the clock
+    ``t (N,)`` [s] still at the step's start): names the envs, the time and ``dt``."""
+    bad = np.flatnonzero(~np.isfinite(q).all(axis=0))
+    envs = ", ".join(map(str, bad[:8].tolist())) + (", ..." if len(bad) > 8 else "")
+    when = float(t[bad[0]]) if len(bad) else math.nan
+    return NonFiniteStateError(
+        f"the state of env(s) {envs} is not finite after the step from t = {when:.4g} s "
+        f"(dt = {dt:g} s): the simulation diverged; reset the env (forces, velocities or a "
+        "task force far beyond the physical)"
+    )
+
+
 def servo_step(boats: BoatBatch) -> np.ndarray:
     """The expansion servos follow ``boats.l_cmd`` over the step (free form only): updates
     ``boats.l`` and returns the step's mean expansion ``(N,)`` [m], which the physics sees."""
@@ -127,12 +149,14 @@ class KernelBackend:
             servo_expansion(boats.l_cmd, l_step, boats.servo_step_m, boats.l_mid)
             l_step = boats.l_mid
         if tau_ext is None:
-            _paper_step_soa(q, boats.f, l_step, boats.dt, boats.coef, boats.L0, q)
+            bad = _paper_step_soa(q, boats.f, l_step, boats.dt, boats.coef, boats.L0, q)
         else:
-            kernels.plant_step_soa(
+            bad = kernels.plant_step_soa(
                 q, boats.f, l_step, boats.dt, boats.coef, boats.L0,
                 np.ascontiguousarray(tau_ext, dtype=np.float64), _ZERO2, _ZERO3, q,
             )  # fmt: skip
+        if bad:  # the kernel's count of boats whose new state is not finite
+            raise diverged(q, boats.t, boats.dt)
 
     def place(self, boats: BoatBatch, idx: np.ndarray, attitude: bool) -> None:
         pass
@@ -223,9 +247,15 @@ class PlantBackend:
             np.ascontiguousarray(boats.q.T), self._time, self._thrust, self._attitude,
             self._waves, None,
         )  # fmt: skip
-        state, meas = plant_mod.plant_step(
-            self.config, state, boats.f.T, l_step, boats.dt, rngs[0], **extra
-        )
+        try:
+            state, meas = plant_mod.plant_step(
+                self.config, state, boats.f.T, l_step, boats.dt, rngs[0], **extra
+            )
+        except NonFiniteStateError as exc:
+            raise NonFiniteStateError(
+                f"the simulation diverged in the step from t = {float(boats.t[0]):.4g} s "
+                f"(dt = {boats.dt:g} s); reset the env: {exc}"
+            ) from None
         self._time, self._thrust, self._attitude = state.time, state.thrust, state.attitude
         boats.q[:] = state.q.T
         boats.attitude[:] = meas.attitude

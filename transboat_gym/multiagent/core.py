@@ -20,6 +20,7 @@ from ..dynamics import kernels as dyn
 from ..dynamics import mechanism
 from ..dynamics.hull import HULL
 from ..dynamics.params import load_params
+from ..dynamics.stability import NonFiniteStateError
 from ..envs.actions import check_action_batch, decode_actions, servo_expansion, tick
 from ..envs.boats import BoatBatch
 from ..envs.options import parse_instance
@@ -43,6 +44,17 @@ _BOAT_HIGH = np.array([1, 10, 10, 1, 1, 6, 6, 0.5])
 _BOAT_LOW = np.array([0, -10, -10, -1, -1, -6, -6, 0])
 _BLOCK_HIGH = np.array([1, 10, 10, 1, 1, 1, 1])
 _BLOCK_LOW = np.array([0, -10, -10, -1, -1, 0, 0])
+
+
+def diverged_lanes(q: np.ndarray, n_boats: int, t: float, dt: float) -> NonFiniteStateError:
+    """The error of a step that left some lanes of ``q (6, K + M)`` not finite: names the boats
+    and blocks, the time [s] and ``dt`` [s]."""
+    bad = np.flatnonzero(~np.isfinite(q).all(axis=0)).tolist()
+    what = [f"boat {i}" if i < n_boats else f"block {i - n_boats}" for i in bad]
+    return NonFiniteStateError(
+        f"the state of {', '.join(what[:8]) or 'a body'} is not finite after the step from "
+        f"t = {t:.4g} s (dt = {dt:g} s): the simulation diverged; reset the env"
+    )
 
 
 def _count(value: Any, name: str, lo: int, hi: int | None) -> int:
@@ -255,10 +267,11 @@ class ConstructionCore:
             self.radius[:K] = mechanism.boat_half_length(self.l)
         self.l_step[:K] = l_mid
         # every boat and block of the env in one call of the Fossen kernel
-        dyn.plant_step_soa(
+        if dyn.plant_step_soa(
             self.q, self.f, self.l_step, self.dt, self.coef, self.L0, self.tau, _NO_CURRENT,
             self.quad, self.q,
-        )  # fmt: skip
+        ):  # fmt: skip
+            raise diverged_lanes(self.q, K, float(self.t[0]), self.dt)
         tick(self.t, self.steps, self.dt)
         self._settle()
         self.n_filled = mk.construction_transition(
