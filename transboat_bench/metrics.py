@@ -7,13 +7,23 @@ Units are SI unless the name says otherwise (``_deg``). The names are those of
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
+from transboat_gym.dynamics import PAPER_PARAMS, force_limits, terminal_speeds
+from transboat_gym.dynamics.params import RANDOMIZE_MAX
+from transboat_gym.tasks.references import POOL_HALF_SIZE_M
+
 __all__ = [
+    "ALWAYS_FINITE",
+    "ERROR_MARGIN",
     "METRICS",
+    "SPEED_LIMIT_MPS",
     "TRANSIENT_S",
     "control_effort",
+    "error_limit_m",
+    "failures",
     "oscillation_amplitude_deg",
     "tracking_errors",
 ]
@@ -74,3 +84,69 @@ def oscillation_amplitude_deg(angle_rad: np.ndarray) -> float:
     if a.size < 2:
         return math.nan
     return float(math.degrees(math.sqrt(2.0) * a.std()))
+
+
+# ---------------------------------------------------------------------------- failed episodes
+#: metrics every episode that reports them must give as a finite number (a NaN or inf there is
+#: a result that blew up, not a measurement; ``time_s`` is NaN by design when nothing finished)
+ALWAYS_FINITE = ("mae_m", "max_err_m", "effort", "placement_err_m", "energy_j")
+
+
+def _speed_limit_mps() -> float:
+    """Above any speed the thrusters can give: all four at full thrust together against the
+    least surge/sway damping of Table II, randomised down by the largest scale (x 0.5)."""
+    f_min, f_max = force_limits()
+    force = float(max(f_max.sum(), -f_min.sum()))
+    l = np.linspace(PAPER_PARAMS.l_min_m, PAPER_PARAMS.l_max_m, 51)
+    h = PAPER_PARAMS.hydro(l)
+    damping = float(min(h.Xu.min(), h.Yv.min())) * (1.0 - RANDOMIZE_MAX)
+    return float(terminal_speeds(damping, 0.0, force))
+
+
+#: [m/s] the boat's speed ``hypot(u, v)`` can never exceed (about 7.2 m/s; the boat's top
+#: speed at full thrust is about 2 m/s): an episode faster than this diverged
+SPEED_LIMIT_MPS = _speed_limit_mps()
+
+#: how many times the pool's and the reference's extent a position error may reach before it
+#: is impossible (the boat ends at the pool wall; the margin covers references outside it)
+ERROR_MARGIN = 10.0
+
+
+def error_limit_m(reference_extent_m: float = 0.0) -> float:
+    """[m] the largest position or placement error that is physically possible:
+    :data:`ERROR_MARGIN` times the pool's diagonal (the boat is stopped at the wall) plus the
+    farthest reference point's distance from the pool centre ``reference_extent_m`` [m]."""
+    return ERROR_MARGIN * (2.0 * math.sqrt(2.0) * POOL_HALF_SIZE_M + float(reference_extent_m))
+
+
+def failures(
+    metrics: Mapping[str, float | None],
+    *,
+    error_limit: float | None = None,
+    peak_speed_mps: float | None = None,
+) -> list[str]:
+    """Why an episode's results are not a measurement, one line per reason (empty: valid).
+
+    A metric of :data:`ALWAYS_FINITE` that is NaN or ``None``, any metric that is infinite, an
+    error (``mae_m``, ``max_err_m``, ``placement_err_m``) above ``error_limit`` [m]
+    (:func:`error_limit_m`), or a peak speed above :data:`SPEED_LIMIT_MPS`. The benchmark marks
+    such an episode failed: its record's ``failed`` lists these, and the summary leaves it out
+    of the aggregates and counts it in the row's ``failed``.
+    """
+    out = []
+    for name, value in metrics.items():
+        x = math.nan if value is None else float(value)
+        if math.isinf(x) or (name in ALWAYS_FINITE and math.isnan(x)):
+            out.append(f"{name} = {x} is not finite")
+        elif (
+            error_limit is not None
+            and name in ("mae_m", "max_err_m", "placement_err_m")
+            and x > error_limit
+        ):
+            out.append(f"{name} = {x:.6g} m is above the physically possible {error_limit:.4g} m")
+    if peak_speed_mps is not None and not peak_speed_mps <= SPEED_LIMIT_MPS:
+        out.append(
+            f"peak speed {peak_speed_mps:.6g} m/s is above what the thrusters can give "
+            f"({SPEED_LIMIT_MPS:.3g} m/s)"
+        )
+    return out

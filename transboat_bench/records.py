@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from .metrics import failures
+
 __all__ = ["TRACE_POINTS", "env_form", "record", "rounded", "thin"]
 
 #: traces kept for the plots are thinned to at most this many samples
@@ -49,12 +51,18 @@ def record(
     metrics: dict[str, float],
     t_wall: float,
     trace: dict[str, Any],
+    failed: list[str] | None = None,
     **fields: Any,
 ) -> dict[str, Any]:
     """One line of ``episodes.jsonl``: the spec's identity (then ``fields``, e.g. a fleet's
     ``boats`` and ``layout``), the metrics (non-finite as ``None``), the wall time since
-    ``t_wall`` (``time.perf_counter``) and the trace."""
-    return {
+    ``t_wall`` (``time.perf_counter``) and the trace.
+
+    An episode whose metrics are not a measurement (``metrics.failures``: a non-finite or
+    physically impossible value; ``failed`` adds the runner's own reasons, e.g. a peak speed)
+    also gets ``"failed": [reasons]``, which the summary leaves out of its aggregates."""
+    reasons = [*failures(metrics), *(failed or [])]
+    out = {
         "id": spec.id,
         "config": spec.config,
         "suite": spec.suite,
@@ -71,3 +79,6 @@ def record(
         "wall_s": round(time.perf_counter() - t_wall, 3),
         "trace": trace,
     }
+    if reasons:
+        out["failed"] = list(dict.fromkeys(reasons))
+    return out

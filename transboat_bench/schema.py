@@ -42,6 +42,7 @@ _ROW = {
         "boats": {"type": "integer"},
         "layout": {"enum": ["bridge", "platform"]},
         "episodes": {"type": "integer"},
+        "failed": {"type": "integer"},
         "metrics": {
             "type": "object",
             "propertyNames": {"enum": list(METRICS)},

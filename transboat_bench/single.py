@@ -122,14 +122,14 @@ def run_episode(
     obs, info = env.reset(seed=spec.seed)
     policy = registry.make_policy(spec.policy, spec.kind, spec.env_id, env, spec.seed, controllers)
     state, start = None, np.ones(1, dtype=bool)
-    t, xy, thrust, err, att, blocks, lexp = [], [], [], [], [], [], []
+    t, qs, thrust, err, att, blocks, lexp = [], [], [], [], [], [], []
     terminated = truncated = False
     while not (terminated or truncated):
         action, state = policy.predict(obs, state, start, deterministic=True)
         start = np.zeros(1, dtype=bool)
         obs, _, terminated, truncated, info = env.step(action)
         t.append(info["time_s"])
-        xy.append(info["q"][:2])
+        qs.append(info["q"])  # x, y for the trace; u, v for the peak speed
         thrust.append(info["thrust_n"])
         lexp.append(info["expansion_m"])
         if "position_error_m" in info:
@@ -149,16 +149,17 @@ def run_episode(
         rec["pitch_amp_deg"] = m.oscillation_amplitude_deg(att_a[:, 1])
 
     keep = thin(len(t_a))
+    q_a = np.asarray(qs, dtype=np.float64).reshape(-1, 6)
     trace: dict[str, Any] = {
         "t": rounded(t_a[keep], 3),
-        "x": rounded(np.asarray(xy)[keep, 0], 4),
-        "y": rounded(np.asarray(xy)[keep, 1], 4),
+        "x": rounded(q_a[keep, 0], 4),
+        "y": rounded(q_a[keep, 1], 4),
         "uTu": rounded(np.einsum("ij,ij->i", thrust_a, thrust_a)[keep], 3),
         "expansion_m": rounded(np.asarray(lexp)[keep], 4),
     }
+    path = boat.geometry.get("reference")
     if err:
         trace["err_m"] = rounded(np.asarray(err)[keep], 9)
-        path = boat.geometry.get("reference")
         if path is not None:  # a fixed path (a random one is new every episode)
             ref = np.asarray(path.points)
             trace["ref_xy"] = rounded(ref[thin(len(ref))], 4)
@@ -167,4 +168,9 @@ def run_episode(
         trace["pitch_deg"] = rounded(np.degrees(att_a[keep, 1]), 4)
     if blocks:
         trace["blocks_placed"] = np.asarray(blocks)[keep].astype(int).tolist()
-    return record(spec, len(t_a), bool(terminated), rec, t_wall, trace)
+    extent = 0.0 if path is None else float(np.hypot(*np.asarray(path.points).T).max())
+    failed = m.failures(  # over the whole episode: its physically possible bounds
+        rec, error_limit=m.error_limit_m(extent),
+        peak_speed_mps=float(np.hypot(q_a[:, 3], q_a[:, 4]).max(initial=0.0)),
+    )  # fmt: skip
+    return record(spec, len(t_a), bool(terminated), rec, t_wall, trace, failed=failed)

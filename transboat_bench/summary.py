@@ -2,7 +2,9 @@
 
 One row per (suite task, policy, form, sea state), and for a fleet task also per fleet size and
 layout (the row's optional ``boats`` and ``layout``), in the suite's order, with every metric
-its episodes report aggregated by :func:`.stats.aggregate`. A suite with fleet tasks also gets
+its episodes report aggregated by :func:`.stats.aggregate`, over the episodes not marked
+``failed`` (``metrics.failures``: non-finite or physically impossible results), which the row
+counts in ``failed``. A suite with fleet tasks also gets
 the ``fleet`` object (its task's :attr:`.tasks.Task.summarize`, :func:`.fleet.scaling`: build
 time against one boat, the issue's target). Rows depend on the records only, not on the order
 they finished in, so the summary is the same for any number of workers.
@@ -36,15 +38,18 @@ def build_rows(suite: Suite, records: Iterable[dict[str, Any]]) -> list[dict[str
         # a fleet row's bootstrap seed names its fleet size and layout too
         names_for_seed = [str(k) for k in key]
         names = [k for k in METRICS if any(k in r["metrics"] for r in recs)]
+        valid = [r for r in recs if not r.get("failed")]  # metrics.failures: not measurements
         row_metrics = {
             k: stats.aggregate(
-                [r["metrics"].get(k) for r in recs], stats.seed_for(*names_for_seed, k)
+                [r["metrics"].get(k) for r in valid], stats.seed_for(*names_for_seed, k)
             )
             for k in names
         }
         row: dict[str, Any] = {"task": task, "policy": policy, "form": form, "sea": sea}
         row.update(zip(own_fields[key], key[4:], strict=True))  # a fleet's boats, layout
         row["episodes"] = len(recs)
+        if len(valid) < len(recs):  # only then: a summary of valid episodes is unchanged
+            row["failed"] = len(recs) - len(valid)
         row["metrics"] = row_metrics
         rows.append(row)
     return rows

@@ -37,3 +37,63 @@ def test_the_contract_names_come_first():
     contract = ["mae_m", "max_err_m", "effort", "success_rate", "time_s", "roll_amp_deg",
                 "pitch_amp_deg", "blocks_placed", "placement_err_m"]  # fmt: skip
     assert list(metrics.METRICS)[: len(contract)] == contract
+
+
+# ------------------------------------------------------------------ failed episodes (issue 15)
+def _first_row_specs():
+    from transboat_bench import suite_file, suites
+
+    suite = suite_file.get_suite("paper")
+    specs = suites.expand(suite)
+    first = [s for s in specs if s.row_key == specs[0].row_key]
+    assert len(first) >= 2 and first[0].kind == "tracking"
+    return suite, first
+
+
+@pytest.mark.parametrize(
+    ("values", "why"),
+    [
+        ({"mae_m": 5966.0, "max_err_m": 6000.0}, r"mae_m = 5966 m is above the physically"),
+        ({"mae_m": 2.4e12, "max_err_m": 2.4e12}, r"mae_m = 2\.4e\+12 m is above"),
+        ({"mae_m": math.inf, "max_err_m": 1.0}, r"mae_m = inf is not finite"),
+        ({"mae_m": math.nan, "max_err_m": 1.0}, r"mae_m = nan is not finite"),
+        ({"effort": math.inf}, r"effort = inf is not finite"),
+    ],
+)
+def test_impossible_or_non_finite_metrics_are_failures(values, why):
+    """The benchmark reported MAE = 5966 m or 2.4e12 m as a valid result."""
+    reasons = metrics.failures(
+        {"effort": 3.0, **values}, error_limit=metrics.error_limit_m(), peak_speed_mps=0.3
+    )
+    assert any(__import__("re").search(why, r) for r in reasons), reasons
+
+
+def test_valid_metrics_and_a_physical_speed_are_no_failure():
+    ok = {"mae_m": 0.05, "max_err_m": 0.2, "effort": 300.0, "time_s": math.nan}
+    assert metrics.failures(ok, error_limit=metrics.error_limit_m(), peak_speed_mps=1.9) == []
+    assert 2.0 < metrics.SPEED_LIMIT_MPS < 10.0  # full thrust gives about 2 m/s
+    too_fast = metrics.failures(ok, peak_speed_mps=1.1e8)
+    assert len(too_fast) == 1 and "above what the thrusters can give" in too_fast[0]
+
+
+def test_a_failed_episode_is_marked_left_out_of_the_aggregates_and_counted():
+    from transboat_bench import records, schema, summary
+
+    suite, specs = _first_row_specs()
+    good = {"mae_m": 0.02, "max_err_m": 0.05, "effort": 10.0}
+    recs = [records.record(s, 10, False, dict(good), 0.0, {}) for s in specs[1:]]
+    assert "failed" not in recs[0]
+    bad = records.record(
+        specs[0], 10, False, {**good, "mae_m": 2.4e12}, 0.0, {},
+        failed=metrics.failures({"mae_m": 2.4e12}, error_limit=metrics.error_limit_m()),
+    )  # fmt: skip
+    assert bad["failed"] and "mae_m" in bad["failed"][0]
+    inf = records.record(specs[0], 10, False, {**good, "effort": math.inf}, 0.0, {})
+    assert inf["failed"] == ["effort = inf is not finite"]  # found by the record itself
+    row = summary.build_rows(suite, [bad, *recs])[0]
+    assert row["episodes"] == len(specs) and row["failed"] == 1
+    assert row["metrics"]["mae_m"]["mean"] == pytest.approx(0.02)
+    assert row["metrics"]["mae_m"]["n"] == len(specs) - 1
+    schema.validate_summary(summary.build_summary(suite, [bad, *recs]))
+    clean = summary.build_rows(suite, [records.record(specs[0], 10, False, good, 0.0, {}), *recs])
+    assert "failed" not in clean[0]  # a summary of valid episodes is unchanged
