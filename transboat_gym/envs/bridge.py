@@ -367,13 +367,16 @@ class BridgeEnv(CoreEnv):
     Terminated when the bridge is complete (success, ``info["is_success"]``; every block is then
     within tolerance of its slot) or when the hull, or the carried block, touches the pool
     wall; truncated after ``max_episode_steps`` (default 6000 steps = 600 s).
+    A step whose new state is not finite (forces or velocities far beyond the physical) is no
+    episode end but an error, ``dynamics.NonFiniteStateError`` (a ``ValueError``); reset the
+    env after it. ``dt`` is checked at construction against the RK4 stability limit.
 
     ## Arguments
     ``form``: ``contracted | expanded | free`` or an expansion in m; ``sea_state``: ``calm |
     turbulent`` or a wave object (on the boat only: the blocks feel no waves in v0);
     ``fidelity``: ``paper | realistic``; ``dt``: control step [s] (0.1); ``params``: Table II
     or a JSON path; ``randomize``: relative scale of per-episode boat parameter randomisation
-    (0); ``n_blocks``: blocks in the bridge (``design``'s, 6); ``design``: a
+    in [0, 0.5] (0); ``n_blocks``: blocks in the bridge (``design``'s, 6); ``design``: a
     ``tasks.bridge_design.BridgeDesign`` (bridge origin and heading, pickup pose, attachment
     tolerances, start); ``block``: a ``tasks.blocks.BlockParams``; ``docking``: a
     ``tasks.docking.DockingParams`` (only the docking system's fields: interface, envelope,

@@ -220,12 +220,15 @@ class TrackingEnv(CoreEnv):
     ## Episode End
     Terminated when the hull touches the pool wall; truncated after ``max_episode_steps``
     (default 1000 steps = 100 s).
+    A step whose new state is not finite (forces or velocities far beyond the physical) is no
+    episode end but an error, ``dynamics.NonFiniteStateError`` (a ``ValueError``); reset the
+    env after it. ``dt`` is checked at construction against the RK4 stability limit.
 
     ## Arguments
     ``trajectory``: ``circle | square | hourglass | random`` or a ``(K, 2)`` waypoint array;
     ``form``: ``contracted | expanded | free`` or an expansion in m; ``sea_state``: ``calm``;
     ``fidelity``: ``paper``; ``dt``: control step [s] (0.1); ``params``: Table II or a JSON
-    path; ``randomize``: relative scale of per-episode parameter randomisation (0);
+    path; ``randomize``: relative scale of per-episode parameter randomisation, in [0, 0.5] (0);
     ``speed_mps``: reference speed (0.15); ``reset_noise_m`` (0.25); ``reward_weights``;
     ``obs_mode``: ``task`` (the Box above) or ``controller`` (a Dict of it and the measured state,
     clock, expansion and the reference window, ``transboat_gym.envs.spec``); ``reference_steps``:

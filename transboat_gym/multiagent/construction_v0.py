@@ -84,6 +84,9 @@ class raw_env(ParallelEnv):
     Every agent terminates when every slot is filled (``is_success``); an agent whose hull (or
     carried block) touches the pool wall terminates alone (its boat drifts on, passive, as an
     obstacle; agents never revive); all truncate after ``max_cycles`` steps (6000 = 600 s).
+    A step whose new state is not finite (forces or velocities far beyond the physical) is no
+    episode end but an error, ``dynamics.NonFiniteStateError`` (a ``ValueError``); reset the
+    env after it. ``dt`` is checked at construction against the RK4 stability limit.
 
     ## Arguments
     ``n_boats`` (1-8, and as many as the pool holds at their start spots), ``n_blocks``,
