@@ -112,8 +112,7 @@ def test_a_non_finite_state_is_an_error_in_the_vector_env(env_id):
 
 def test_a_non_finite_state_is_an_error_in_construction():
     env = construction_v0.parallel_env(n_boats=2, n_blocks=2)
-    env.reset(seed=0)
-    q0 = np.array(env.core.q[:, :2].T)
+    q0 = np.array([[-2.0, -2.0, 0.0, 0.0, 0.0, 0.0], [2.0, -2.0, 0.0, 0.0, 0.0, 0.0]])
     q0[0, 3:] = 1e200
     env.reset(seed=0, options={"q0": q0})
     actions = {a: np.zeros(env.action_space(a).shape, dtype=np.float32) for a in env.agents}
