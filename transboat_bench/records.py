@@ -3,7 +3,7 @@
 :func:`record` lays out the line (the spec's identity, the metrics with non-finite values as
 ``None``, the wall time, the trace); :func:`thin` and :func:`rounded` keep the traces for the
 plots small. The episode runners (:mod:`.single`, :mod:`.fleet`) share them, so their records
-have one shape.
+have one shape; :func:`failed` is the line of an episode that did not finish.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 
 from .metrics import failures
 
-__all__ = ["TRACE_POINTS", "env_form", "record", "rounded", "thin"]
+__all__ = ["TRACE_POINTS", "env_form", "failed", "is_failed", "record", "rounded", "thin"]
 
 #: traces kept for the plots are thinned to at most this many samples
 TRACE_POINTS = 400
@@ -51,7 +51,7 @@ def record(
     metrics: dict[str, float],
     t_wall: float,
     trace: dict[str, Any],
-    failed: list[str] | None = None,
+    invalid: list[str] | None = None,
     **fields: Any,
 ) -> dict[str, Any]:
     """One line of ``episodes.jsonl``: the spec's identity (then ``fields``, e.g. a fleet's
@@ -59,9 +59,10 @@ def record(
     ``t_wall`` (``time.perf_counter``) and the trace.
 
     An episode whose metrics are not a measurement (``metrics.failures``: a non-finite or
-    physically impossible value; ``failed`` adds the runner's own reasons, e.g. a peak speed)
-    also gets ``"failed": [reasons]``, which the summary leaves out of its aggregates."""
-    reasons = [*failures(metrics), *(failed or [])]
+    physically impossible value; ``invalid`` adds the runner's own reasons, e.g. a peak speed)
+    is a failed episode (:func:`is_failed`): its line also gets ``error``, naming the episode,
+    the policy and the reasons, and the summary leaves it out of the rows."""
+    reasons = [*failures(metrics), *(invalid or [])]
     out = {
         "id": spec.id,
         "config": spec.config,
@@ -79,6 +80,39 @@ def record(
         "wall_s": round(time.perf_counter() - t_wall, 3),
         "trace": trace,
     }
-    if reasons:
-        out["failed"] = list(dict.fromkeys(reasons))
+    if reasons:  # a failed episode's line (is_failed), its metrics and trace kept
+        out["error"] = (
+            f"episode {spec.id} (policy {spec.policy}): its results are not a measurement: "
+            + "; ".join(dict.fromkeys(reasons))
+        )
     return out
+
+
+def failed(spec: Any, error: str, wall_s: float) -> dict[str, Any]:
+    """The line of an episode that did not finish (past its time limit, its process ended):
+    the spec's identity, ``error`` (what happened, naming the policy and the episode), no
+    metrics, no trace. :func:`is_failed` tells it from a finished episode's."""
+    fields = {"boats": spec.boats, "layout": spec.layout} if spec.boats is not None else {}
+    return {
+        "id": spec.id,
+        "config": spec.config,
+        "suite": spec.suite,
+        "task": spec.task,
+        "env": spec.env_id,
+        "policy": spec.policy,
+        "form": spec.form,
+        "sea": spec.sea,
+        "seed": spec.seed,
+        **fields,
+        "steps": 0,
+        "terminated": False,
+        "metrics": {},
+        "wall_s": round(float(wall_s), 3),
+        "trace": {},
+        "error": str(error),
+    }
+
+
+def is_failed(rec: dict[str, Any]) -> bool:
+    """Whether ``rec`` is a :func:`failed` episode's line."""
+    return "error" in rec

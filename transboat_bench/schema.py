@@ -42,7 +42,6 @@ _ROW = {
         "boats": {"type": "integer"},
         "layout": {"enum": ["bridge", "platform"]},
         "episodes": {"type": "integer"},
-        "failed": {"type": "integer"},
         "metrics": {
             "type": "object",
             "propertyNames": {"enum": list(METRICS)},

@@ -173,4 +173,4 @@ def run_episode(
         rec, error_limit=m.error_limit_m(extent),
         peak_speed_mps=float(np.hypot(q_a[:, 3], q_a[:, 4]).max(initial=0.0)),
     )  # fmt: skip
-    return record(spec, len(t_a), bool(terminated), rec, t_wall, trace, failed=failed)
+    return record(spec, len(t_a), bool(terminated), rec, t_wall, trace, invalid=failed)

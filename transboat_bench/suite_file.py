@@ -1,6 +1,7 @@
 """User suites from YAML files: parsing and checking, with errors that name the file and task.
 
-Format (``docs/design/benchmark.md``): a mapping with ``name``, ``description`` and ``tasks``,
+Format (``docs/design/benchmark.md``): a mapping with ``name``, ``description``,
+``episode_time_limit_s`` (an episode's wall-time limit [s], 0: none) and ``tasks``,
 each task a mapping with ``name``, ``env``, ``options``, ``policies``, ``forms``, ``seas`` and
 ``seeds`` or ``episodes``, ``max_episode_steps``, and for ``env: fleet`` also ``boats`` (fleet
 sizes, default ``[2]``) and ``layouts`` (``bridge | platform``, default ``[bridge]``). Unknown
@@ -11,11 +12,13 @@ are first built. :func:`get_suite` resolves ``--suite``: a built-in suite's name
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 from transboat_gym.envs.options import parse_form
+from transboat_gym.validation import read_text_file
 
 from . import tasks
 from .suites import BUILTIN_SUITES, ENV_IDS, SEAS, Suite, SuiteTask, resolve_agents
@@ -30,7 +33,7 @@ _COMMON_KEYS = (
 _TASK_KEYS = tuple(
     dict.fromkeys([*_COMMON_KEYS, *(k for t in tasks.TASKS.values() for k in t.suite_fields)])
 )
-_SUITE_KEYS = ("name", "description", "tasks")
+_SUITE_KEYS = ("name", "description", "episode_time_limit_s", "tasks")
 
 
 def _fail(where: str, msg: str) -> ValueError:
@@ -142,11 +145,11 @@ def load(path: str) -> Suite:
         import yaml
     except ImportError:
         raise ValueError('YAML suites need PyYAML: pip install "transboat-gym[bench]"') from None
-    if not os.path.isfile(path):
+    if not os.path.exists(path):
         raise ValueError(f"suite file {path!r} does not exist")
+    text = read_text_file(path, f"suite file {path!r}", "a YAML suite file")
     try:
-        with open(path, encoding="utf-8") as fh:
-            raw = yaml.safe_load(fh)
+        raw = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ValueError(f"suite file {path!r} is not valid YAML: {exc}") from None
     where = f"suite file {path!r}"
@@ -166,7 +169,20 @@ def load(path: str) -> Suite:
     name = raw.get("name", default)
     if not isinstance(name, str) or not name:
         raise _fail(where, f"name must be a non-empty string, got {name!r}")
-    return Suite(name, parsed, str(raw.get("description", "")))
+    limit = raw.get("episode_time_limit_s")
+    if limit is not None and (
+        not isinstance(limit, (int, float)) or isinstance(limit, bool) or not 0 <= limit < math.inf
+    ):
+        raise _fail(
+            where,
+            f"episode_time_limit_s must be a number of seconds >= 0 (0: no limit), got {limit!r}",
+        )
+    return Suite(
+        name,
+        parsed,
+        str(raw.get("description", "")),
+        episode_time_limit_s=None if limit is None else float(limit),
+    )
 
 
 def get_suite(name_or_path: str) -> Suite:

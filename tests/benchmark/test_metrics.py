@@ -77,23 +77,26 @@ def test_valid_metrics_and_a_physical_speed_are_no_failure():
 
 
 def test_a_failed_episode_is_marked_left_out_of_the_aggregates_and_counted():
+    """An impossible or non-finite result is a failed episode's line (``records.is_failed``,
+    as one past its time limit): the summary leaves it out of the rows and names it."""
     from transboat_bench import records, schema, summary
 
     suite, specs = _first_row_specs()
     good = {"mae_m": 0.02, "max_err_m": 0.05, "effort": 10.0}
     recs = [records.record(s, 10, False, dict(good), 0.0, {}) for s in specs[1:]]
-    assert "failed" not in recs[0]
+    assert not any(records.is_failed(r) for r in recs)
     bad = records.record(
-        specs[0], 10, False, {**good, "mae_m": 2.4e12}, 0.0, {},
-        failed=metrics.failures({"mae_m": 2.4e12}, error_limit=metrics.error_limit_m()),
+        specs[0], 10, False, {**good, "mae_m": 2.4e12}, 0.0, {"t": [0.1]},
+        invalid=metrics.failures({"mae_m": 2.4e12}, error_limit=metrics.error_limit_m()),
     )  # fmt: skip
-    assert bad["failed"] and "mae_m" in bad["failed"][0]
+    assert records.is_failed(bad) and "mae_m = 2.4e+12 m is above" in bad["error"]
+    assert specs[0].id in bad["error"] and specs[0].policy in bad["error"]
+    assert bad["metrics"]["mae_m"] == 2.4e12 and bad["trace"]  # kept, for a look
     inf = records.record(specs[0], 10, False, {**good, "effort": math.inf}, 0.0, {})
-    assert inf["failed"] == ["effort = inf is not finite"]  # found by the record itself
-    row = summary.build_rows(suite, [bad, *recs])[0]
-    assert row["episodes"] == len(specs) and row["failed"] == 1
+    assert records.is_failed(inf) and "effort = inf is not finite" in inf["error"]
+    out = summary.build_summary(suite, [bad, *recs])
+    schema.validate_summary(out)
+    row = out["rows"][0]
+    assert row["episodes"] == len(specs) - 1
     assert row["metrics"]["mae_m"]["mean"] == pytest.approx(0.02)
-    assert row["metrics"]["mae_m"]["n"] == len(specs) - 1
-    schema.validate_summary(summary.build_summary(suite, [bad, *recs]))
-    clean = summary.build_rows(suite, [records.record(specs[0], 10, False, good, 0.0, {}), *recs])
-    assert "failed" not in clean[0]  # a summary of valid episodes is unchanged
+    assert sum("not a measurement" in note for note in out["notes"]) == 1  # counted, named
