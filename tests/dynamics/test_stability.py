@@ -72,3 +72,13 @@ def test_a_non_finite_result_from_finite_input_is_an_error(batched):
     assert e.type.__name__ == "NonFiniteStateError"
     with np.errstate(all="ignore"), pytest.raises(ValueError, match="new state is not finite"):
         step_plant(q, f, 0.0, 0.1, quad_drag=np.zeros(3))
+
+
+@pytest.mark.parametrize("scale", [0.99, 0.51, -0.1, float("nan"), "x", {"m1": 0.9}])
+def test_randomize_draws_only_within_the_physical_range(scale):
+    """``randomize(scale=0.99)`` drew boats 100 times lighter; the scale is now at most 0.5
+    (masses and damping within a factor 2), named in the error."""
+    with pytest.raises(ValueError, match=r"must be a relative scale, a number in \[0, 0\.5\]"):
+        PAPER_PARAMS.randomize(np.random.default_rng(0), 4, scale)
+    boats = PAPER_PARAMS.randomize(np.random.default_rng(0), 64, 0.5)
+    assert (boats.m1[:, -1] >= 0.5 * PAPER_PARAMS.m1[-1]).all()
