@@ -118,3 +118,16 @@ def test_a_non_finite_state_is_an_error_in_construction():
     actions = {a: np.zeros(env.action_space(a).shape, dtype=np.float32) for a in env.agents}
     with np.errstate(all="ignore"), pytest.raises(ValueError, match="boat 0 is not finite"):
         env.step(actions)
+
+
+def test_a_stiff_block_is_refused_at_construction():
+    """A block is a body of its own and, carried, changes the boat's M and D: a valid but stiff
+    block (a huge damping on a light box) is refused too, naming whose limit it is."""
+    from transboat_gym.tasks.blocks import BlockParams
+
+    stiff = BlockParams(linear_damping_kg_s_m2=1e5)
+    with pytest.raises(ValueError, match=LIMIT + r", .* s, for (a boat carrying )?the block"):
+        gym.make("TransBoat/Bridge-v0", block=stiff)
+    with pytest.raises(ValueError, match=LIMIT + r", .* s, for (a boat carrying )?the block"):
+        construction_v0.parallel_env(block=stiff)
+    gym.make("TransBoat/Bridge-v0", block=BlockParams()).close()

@@ -30,6 +30,7 @@ __all__ = [
     "RK4_REAL_LIMIT",
     "NonFiniteStateError",
     "StabilityLimit",
+    "check_stable_coefficients",
     "check_stable_dt",
     "stability_limit",
     "terminal_speeds",
@@ -116,7 +117,7 @@ def stability_limit(
     h = params.hydro(lanes)
     full = (_GRID, *params.batch_shape)
     lo, hi = 1.0 - scale, 1.0 + scale
-    rates, masses, damps = [], [], []
+    masses, damps = [], []
     for i in range(3):
         mass = np.asarray(getattr(h, _MASS[i])) * lo
         damp = np.asarray(getattr(h, _DAMP[i])) * hi
@@ -132,8 +133,12 @@ def stability_limit(
         mass, damp = np.broadcast_to(mass, full), np.broadcast_to(damp, full)
         masses.append(mass)
         damps.append(damp)
-        rates.append(damp / mass)
-    rate = np.stack(rates)  # (3, grid, *batch)
+    return _fastest(grid, masses, damps)
+
+
+def _fastest(grid: np.ndarray, masses: list[np.ndarray], damps: list[np.ndarray]) -> StabilityLimit:
+    """The limit of the fastest mode; ``masses[i], damps[i] (grid, ...)`` of axis ``i``."""
+    rate = np.stack([d / m for m, d in zip(masses, damps, strict=True)])  # (3, grid, ...)
     worst = np.unravel_index(int(np.argmax(rate)), rate.shape)
     r = float(rate[worst])
     return StabilityLimit(
@@ -167,9 +172,11 @@ def check_stable_dt(
     scale: float = 0.0,
     drag: Any = None,
     force_max_n: float | None = None,
+    what: str = "these parameters",
 ) -> StabilityLimit:
     """``ValueError`` naming ``name``, the limit and the mode that sets it if ``dt / substeps``
-    [s] exceeds :func:`stability_limit` (same keywords); else the limit."""
+    [s] exceeds :func:`stability_limit` (same keywords) of ``params`` (``what`` says whose they
+    are); else the limit."""
     if scale == 0.0 and drag is None:
         limit = paper_limit(params)
     else:
@@ -181,8 +188,27 @@ def check_stable_dt(
         drg = "" if drag is None else " and quadratic drag at full-thrust speed"
         raise ValueError(
             f"{name} = {dt:g} s{per} exceeds the stability limit of the RK4 step, "
-            f"{limit.dt_max_s * substeps:.4g} s, for these parameters{rnd}{drg} "
+            f"{limit.dt_max_s * substeps:.4g} s, for {what}{rnd}{drg} "
             f"({limit.describe()}); use a smaller {name} or less stiff parameters "
             "(larger masses, smaller damping)"
+        )
+    return limit
+
+
+def check_stable_coefficients(
+    dt: float, coef: np.ndarray, params: TransBoatParams, what: str, scale: float = 0.0
+) -> StabilityLimit:
+    """:func:`check_stable_dt` for the kernels' coefficients ``coef (6, K)`` of one body (a
+    boat carrying a block, a block alone; masses > 0, damping >= 0) over ``params``' expansion
+    range: a ``ValueError`` naming ``what``, the limit and the mode, else the limit."""
+    grid = np.linspace(params.l_min_m, params.l_max_m, _GRID)
+    values = [np.polyval(coef[j], grid) for j in range(6)]
+    lo, hi = 1.0 - scale, 1.0 + scale
+    limit = _fastest(grid, [v * lo for v in values[:3]], [v * hi for v in values[3:]])
+    if dt > limit.dt_max_s:
+        rnd = "" if scale == 0.0 else f" with randomize = {scale:g}"
+        raise ValueError(
+            f"dt = {dt:g} s exceeds the stability limit of the RK4 step, {limit.dt_max_s:.4g} s, "
+            f"for {what}{rnd} ({limit.describe()}); use a smaller dt or a less stiff body"
         )
     return limit

@@ -21,6 +21,7 @@ import numpy as np
 from ..dynamics import kernels, mechanism
 from ..dynamics.hull import HULL
 from ..dynamics.params import load_params
+from ..dynamics.stability import check_stable_coefficients
 from ..render.scene import BlockView, Scene
 from ..tasks import bridge as task
 from ..tasks.blocks import BlockParams, at_least_quadratic, carry_delta
@@ -103,6 +104,11 @@ class BridgeCore(BoatBatch):
         self.coef = self._coef_base.copy()
         self._coef_block = self.block.coefficients()
         self._quad_block = np.array(self.block.quadratic()).reshape(3, 1)
+        # a carried block changes the boat's M and D, and the block is a body of its own
+        carrying = self._coef_base[0] + self._delta
+        check_stable_coefficients(self.dt, carrying, self.params, "a boat carrying the block",
+                                  self.randomize)  # fmt: skip
+        check_stable_coefficients(self.dt, self._coef_block[0], self.params, "the block")
 
         self.qb = np.zeros((6, n))  # the active block of each env, SoA like q
         # the per-env task state, one record per env (tasks.bridge.BRIDGE_STATE), passed to the

@@ -20,7 +20,7 @@ from ..dynamics import kernels as dyn
 from ..dynamics import mechanism
 from ..dynamics.hull import HULL
 from ..dynamics.params import load_params
-from ..dynamics.stability import NonFiniteStateError
+from ..dynamics.stability import NonFiniteStateError, check_stable_coefficients
 from ..envs.actions import check_action_batch, decode_actions, servo_expansion, tick
 from ..envs.boats import BoatBatch
 from ..envs.options import parse_instance
@@ -141,6 +141,11 @@ class ConstructionCore:
         self._base = np.array(np.broadcast_to(bb.coef, (K, 6, kc)))
         self.coef = np.zeros((self.B, 6, kc))
         self.coef[K:, :, -1] = self.block.coefficients()[0, :, 0]
+        # a carried block changes the boat's M and D, and the block is a body of its own
+        carrying = self._base[0] + self._delta
+        check_stable_coefficients(self.dt, carrying, bb.params, "a boat carrying the block")
+        if self.M:
+            check_stable_coefficients(self.dt, self.coef[K], bb.params, "the block")
         self.quad = np.zeros((3, self.B))
         self.quad[:, K:] = np.array(self.block.quadratic())[:, None]
         self.radius = np.zeros(self.B)
