@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from .metrics import failures
+
 __all__ = ["TRACE_POINTS", "env_form", "failed", "is_failed", "record", "rounded", "thin"]
 
 #: traces kept for the plots are thinned to at most this many samples
@@ -49,12 +51,19 @@ def record(
     metrics: dict[str, float],
     t_wall: float,
     trace: dict[str, Any],
+    invalid: list[str] | None = None,
     **fields: Any,
 ) -> dict[str, Any]:
     """One line of ``episodes.jsonl``: the spec's identity (then ``fields``, e.g. a fleet's
     ``boats`` and ``layout``), the metrics (non-finite as ``None``), the wall time since
-    ``t_wall`` (``time.perf_counter``) and the trace."""
-    return {
+    ``t_wall`` (``time.perf_counter``) and the trace.
+
+    An episode whose metrics are not a measurement (``metrics.failures``: a non-finite or
+    physically impossible value; ``invalid`` adds the runner's own reasons, e.g. a peak speed)
+    is a failed episode (:func:`is_failed`): its line also gets ``error``, naming the episode,
+    the policy and the reasons, and the summary leaves it out of the rows."""
+    reasons = [*failures(metrics), *(invalid or [])]
+    out = {
         "id": spec.id,
         "config": spec.config,
         "suite": spec.suite,
@@ -71,6 +80,12 @@ def record(
         "wall_s": round(time.perf_counter() - t_wall, 3),
         "trace": trace,
     }
+    if reasons:  # a failed episode's line (is_failed), its metrics and trace kept
+        out["error"] = (
+            f"episode {spec.id} (policy {spec.policy}): its results are not a measurement: "
+            + "; ".join(dict.fromkeys(reasons))
+        )
+    return out
 
 
 def failed(spec: Any, error: str, wall_s: float) -> dict[str, Any]:

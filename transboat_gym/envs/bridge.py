@@ -21,6 +21,7 @@ import numpy as np
 from ..dynamics import kernels, mechanism
 from ..dynamics.hull import HULL
 from ..dynamics.params import load_params
+from ..dynamics.stability import check_stable_coefficients
 from ..render.scene import BlockView, Scene
 from ..tasks import bridge as task
 from ..tasks.blocks import BlockParams, at_least_quadratic, carry_delta
@@ -31,6 +32,7 @@ from .actions import check_action_batch
 from .base import CoreEnv, CoreVectorEnv
 from .boats import BoatBatch
 from .options import parse_instance
+from .physics import diverged
 from .spec import BoatSpec, ObsMode, describe
 
 __all__ = ["BridgeCore", "BridgeEnv", "BridgeVectorEnv"]
@@ -102,6 +104,11 @@ class BridgeCore(BoatBatch):
         self.coef = self._coef_base.copy()
         self._coef_block = self.block.coefficients()
         self._quad_block = np.array(self.block.quadratic()).reshape(3, 1)
+        # a carried block changes the boat's M and D, and the block is a body of its own
+        carrying = self._coef_base[0] + self._delta
+        check_stable_coefficients(self.dt, carrying, self.params, "a boat carrying the block",
+                                  self.randomize)  # fmt: skip
+        check_stable_coefficients(self.dt, self._coef_block[0], self.params, "the block")
 
         self.qb = np.zeros((6, n))  # the active block of each env, SoA like q
         # the per-env task state, one record per env (tasks.bridge.BRIDGE_STATE), passed to the
@@ -179,10 +186,11 @@ class BridgeCore(BoatBatch):
         )  # fmt: skip
         # nothing pulls anywhere: the fast paper kernel (bit-equal to the tau_ext one with zeros)
         self.apply(a, rngs, skip, self._tau if forced else None)
-        kernels.plant_step_soa(
+        if kernels.plant_step_soa(
             self.qb, _NO_THRUST, _NO_EXPANSION, self.dt, self._coef_block, 0.0, self._tau_b,
             _NO_CURRENT, self._quad_block, self.qb,
-        )  # fmt: skip
+        ):  # fmt: skip
+            raise diverged(self.qb, self.t, self.dt)
         flags = task.bridge_transition(
             self.q, self.l, self.attitude, self.f, self.action, self._closing0, 4, self.mag_col,
             self.qb, self.state, self.placed, self.place_err, self.slots, self.coef,
@@ -365,13 +373,16 @@ class BridgeEnv(CoreEnv):
     Terminated when the bridge is complete (success, ``info["is_success"]``; every block is then
     within tolerance of its slot) or when the hull, or the carried block, touches the pool
     wall; truncated after ``max_episode_steps`` (default 6000 steps = 600 s).
+    A step whose new state is not finite (forces or velocities far beyond the physical) is no
+    episode end but an error, ``dynamics.NonFiniteStateError`` (a ``ValueError``); reset the
+    env after it. ``dt`` is checked at construction against the RK4 stability limit.
 
     ## Arguments
     ``form``: ``contracted | expanded | free`` or an expansion in m; ``sea_state``: ``calm |
     turbulent`` or a wave object (on the boat only: the blocks feel no waves in v0);
     ``fidelity``: ``paper | realistic``; ``dt``: control step [s] (0.1); ``params``: Table II
     or a JSON path; ``randomize``: relative scale of per-episode boat parameter randomisation
-    (0); ``n_blocks``: blocks in the bridge (``design``'s, 6); ``design``: a
+    in [0, 0.5] (0); ``n_blocks``: blocks in the bridge (``design``'s, 6); ``design``: a
     ``tasks.bridge_design.BridgeDesign`` (bridge origin and heading, pickup pose, attachment
     tolerances, start); ``block``: a ``tasks.blocks.BlockParams``; ``docking``: a
     ``tasks.docking.DockingParams`` (only the docking system's fields: interface, envelope,
