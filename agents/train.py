@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from transboat_gym.validation import read_text_file
+
 from .algos import ALGOS, OFF_POLICY, algo_class
 from .checkpoint import (
     NORMALIZATION,
@@ -92,6 +94,22 @@ class TrainRun:
 
 
 # ---------------------------------------------------------------------------------- the run
+def _saved_config(path: Path) -> dict[str, Any]:
+    """The recipe a run wrote (``config.yml``), or a ``ValueError`` naming the file: missing,
+    not UTF-8, not YAML, or without the ``algo``/``env_id``/``seed`` that ``--resume`` checks."""
+    import yaml
+
+    text = read_text_file(path, "--resume: the run's recipe", "the config.yml train.py wrote")
+    try:
+        saved = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ValueError(f"--resume: {path} is not YAML ({exc})") from None
+    keys = ("algo", "env_id", "seed")
+    if not isinstance(saved, dict) or any(k not in saved for k in keys):
+        raise ValueError(f"--resume: {path} is not a run recipe (it needs the keys {keys})")
+    return saved
+
+
 def _run_name(env_id: str, algo: str, seed: int, env_overrides: dict[str, Any]) -> str:
     slug = env_id.replace("TransBoat/", "").replace("/", "-").lower()
     extra = "".join(f"_{k}-{v}" for k, v in sorted(env_overrides.items()))
@@ -154,7 +172,7 @@ def train(run: TrainRun) -> dict[str, Any]:
     if resume:
         if ckpt is None:
             raise ValueError(f"--resume: no checkpoint in {run_dir / 'checkpoints'} to resume from")
-        saved = yaml.safe_load((run_dir / "config.yml").read_text())
+        saved = _saved_config(run_dir / "config.yml")
         if saved["algo"] != algo or saved["env_id"] != env_id or saved["seed"] != seed:
             raise ValueError(
                 f"--resume: {run_dir} holds {saved['algo']} on {saved['env_id']} seed "

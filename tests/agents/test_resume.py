@@ -197,3 +197,19 @@ def test_resume_unpickles_only_the_user_s_own_checkpoint_files(tmp_path):
             _resume(tmp_path, run)
         f.chmod(0o644)
     assert _resume(tmp_path, run)["num_timesteps"] == 400
+
+
+@pytest.mark.parametrize(
+    "content, says",
+    [
+        (b"\xff\xfe binary", r"not UTF-8 text"),
+        (b"algo: [sac\n", r"is not YAML"),
+        (b"- just a list\n", r"is not a run recipe"),
+    ],
+)
+def test_a_damaged_run_recipe_is_named_on_resume(tmp_path, content, says):
+    run = _small_run(tmp_path)
+    (run / "config.yml").write_bytes(content)
+    with pytest.raises(ValueError, match=says) as err:
+        _resume(tmp_path, run)
+    assert "config.yml" in str(err.value)
