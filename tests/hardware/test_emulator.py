@@ -25,7 +25,7 @@ need_hw_extra()
 pytestmark = pytest.mark.timeout(20)
 
 
-def ask(link: BoardLink, msg, timeout_s: float = 1.0) -> p.Telemetry:
+def ask(link: BoardLink, msg, timeout_s: float = 10.0) -> p.Telemetry:
     """Send ``msg`` and read until its acknowledgement (``timeout_s`` of real time: a bound
     against hanging, not a measurement)."""
     seq = link.send(msg)
@@ -90,18 +90,24 @@ def test_garbage_and_bad_crc_are_counted_not_acknowledged(board):
     assert t.rx_errors >= 2 and not t.armed
 
 
-def test_magnet_ack_retry_and_failure():
-    em = MagnetEmulator()
-    c = MagnetClient("127.0.0.1", em.port, key=em.key.encode(), timeout_s=0.05, retries=3)
+def test_magnet_ack_retry_and_failure(clock):
+    em = MagnetEmulator(clock=clock)
+    c = MagnetClient(
+        "127.0.0.1", em.port, key=em.key.encode(), timeout_s=0.05, retries=3, clock=clock
+    )
     try:
         assert c.set(True) == 1 and em.on
         em.drop = 2
         assert c.set(False) == 3 and not em.on
         em.mute = True
         asked = em.requests
+        t0 = clock.now()
         with pytest.raises(MagnetError, match="did not acknowledge on after 4 tries"):
             c.set(True)
-        assert wait_for(lambda: em.requests == asked + 4, 1.0)  # 4 tries, then it gave up
+        assert clock.now() - t0 == pytest.approx(4 * 0.05)
+        assert wait_for(lambda: em.requests == asked + 4, 1.0, clock=clock)  # 4, then no more
+        clock.sleep(0.5)
+        assert em.requests == asked + 4
     finally:
         c.close()
         em.close()

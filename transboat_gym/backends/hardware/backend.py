@@ -60,7 +60,7 @@ class HardwareBackend:
         self.log: RunLog | None = None
         if cfg.log:
             path = cfg.log.replace("{time}", datetime.now().strftime("%Y%m%d-%H%M%S"))
-            self.log = RunLog(path, dt=self.dt, time_scale=self.time_scale)
+            self.log = RunLog(path, clock=clock, dt=self.dt, time_scale=self.time_scale)
         self._opened: list[Any] = []
         try:
             self.thrusters = self._open(BoardLink(
@@ -86,7 +86,8 @@ class HardwareBackend:
             if cfg.magnet is not None:
                 m = cfg.magnet
                 self.magnet = self._open(MagnetClient(
-                    m.host, m.port, key=m.secret(), timeout_s=m.timeout_s, retries=m.retries
+                    m.host, m.port, key=m.secret(), timeout_s=m.timeout_s, retries=m.retries,
+                    clock=clock,
                 ))  # fmt: skip
             sc = cfg.safety
             step_timeout = sc.step_timeout_s

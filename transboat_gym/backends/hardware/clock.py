@@ -280,7 +280,7 @@ class VirtualClock:
     def ledger(self, key: str, visible: Callable[[], int] | None = None) -> Ledger:
         with self._lock:
             led = self._ledgers.get(key)
-            if led is None:
+            if led is None or (led.closed and visible is not None):  # a new reader on the key
                 if visible is None:
                     return _NO_LEDGER  # no reader side registered: nothing to wait for
                 led = self._ledgers[key] = Ledger(self, visible)

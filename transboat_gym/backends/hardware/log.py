@@ -8,12 +8,16 @@ Two files per run:
   r`` (the measured state), ``f`` (the four applied forces [N]), ``l`` [m], and what else the
   step had (``cmd_f``, ``pulse_us``, ``angle_cdeg``, ``magnet``, ``faults``).
 * ``<name>.events.jsonl``: every frame sent and received, every pose, every fault, with its
-  monotonic time ``t`` [s] since the run opened.
+  time ``t`` [s] since the run opened.
+
+Times: ``t`` comes from the clock the log is given (the backend's, :mod:`.clock`): the real
+monotonic clock on the boat, the virtual one in tests, whose logs then carry virtual times.
+The header's ``wall_time`` is the host's wall clock (Unix time [s]) when the run opened.
 
 Each line is written by one ``os.write`` on an ``O_APPEND`` descriptor and flushed (samples are
 also ``fsync``-ed), so a crash can lose at most the line being written; :func:`read_samples`
-drops a torn last line and says so. A non-finite number is written as ``null``, never as the
-``NaN`` token strict JSON readers refuse.
+skips a torn last line (no newline, not JSON). A non-finite number is written as ``null``,
+never as the ``NaN`` token strict JSON readers refuse.
 
 A log is never appended to: both files are created exclusively (``O_EXCL``), and a name already
 taken (a fixed ``log:`` path, two runs started within the same second of ``{time}``) gets the
@@ -35,6 +39,8 @@ from typing import Any
 import numpy as np
 
 from ...sysid.logs import HARDWARE_FORMAT
+from ...validation import read_text_file
+from .clock import REAL, Clock
 
 __all__ = ["RunLog", "events_path", "read_events", "read_samples"]
 
@@ -90,23 +96,26 @@ def _create_pair(path: Path) -> tuple[Path, int, int]:
 
 class RunLog:
     """Append-only run log (thread-safe) in files of its own. ``t`` of each record: seconds
-    since it opened. ``path``: the name asked for; :attr:`path` then holds the one taken."""
+    since it opened, on ``clock``. ``path``: the name asked for; :attr:`path` then holds the
+    one taken. ``header``: more fields of the header line."""
 
-    def __init__(self, path: str | os.PathLike[str], **header: Any) -> None:
+    def __init__(self, path: str | os.PathLike[str], *, clock: Clock = REAL, **header: Any) -> None:
         asked = Path(path)
         asked.parent.mkdir(parents=True, exist_ok=True)
         self.path, self._fd, self._efd = _create_pair(asked)
         # re-entrant: the SIGINT handler logs from the main thread, which it may interrupt
         # inside a write (each line is still one os.write, so lines never interleave)
         self._lock = threading.RLock()
-        self.t0 = time.monotonic()
+        self._clock = clock
+        self.t0 = clock.now()
         self._last_t = -1.0
         self.closed = False
         head = {"format": HARDWARE_FORMAT, "version": 1, "wall_time": time.time(), **header}
         self._write(self._fd, head, sync=True)
 
     def now(self) -> float:
-        return time.monotonic() - self.t0
+        """Seconds since the log opened, on its clock."""
+        return self._clock.now() - self.t0
 
     def _write(self, fd: int, obj: dict[str, Any], sync: bool) -> None:
         text = json.dumps({k: _plain(v) for k, v in obj.items()}, allow_nan=False)
@@ -146,15 +155,22 @@ class RunLog:
 
 
 def _read_lines(path: Path) -> Iterator[dict[str, Any]]:
-    with open(path, encoding="utf-8") as fh:
-        lines = fh.readlines()
+    """The records of one JSON-lines file; a ``ValueError`` naming the file for one that is
+    missing, a directory, not UTF-8 (a binary file) or has a line that is not JSON, except a
+    torn last line (no newline), which is skipped."""
+    text = read_text_file(path, "run log", "a JSON-lines run log in UTF-8")
+    lines = text.split("\n")
+    last = lines.pop()  # what follows the last newline: "" unless the last line is torn
     for i, line in enumerate(lines):
         try:
             yield json.loads(line)
         except json.JSONDecodeError:
-            if i == len(lines) - 1 and not line.endswith("\n"):
-                return  # a line torn by a crash: everything before it stands
             raise ValueError(f"{path}: line {i + 1} is not JSON") from None
+    if last:
+        try:
+            yield json.loads(last)
+        except json.JSONDecodeError:
+            return  # a line torn by a crash: everything before it stands
 
 
 def read_samples(path: str | os.PathLike[str]) -> list[dict[str, Any]]:

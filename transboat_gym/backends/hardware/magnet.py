@@ -15,6 +15,15 @@ in advance that no stream of junk extends, so the whole takes ``timeout_s * (ret
 most; then :class:`MagnetError`. :class:`MagnetEmulator` is that ESP8266 on 127.0.0.1
 for tests (``drop`` loses the next requests, ``mute`` all of them). Wire format and key
 handling: ``docs/hardware-protocol.md``.
+
+Time: both take ``clock=`` (:mod:`.clock`, default the real monotonic clock); the client's
+deadlines and waits and the emulator's thread run on it. On a :class:`~.clock.VirtualClock`
+the datagrams in flight are counted (ledgers ``magnet:<board port>`` for the requests, kept by
+the emulator, and ``magnet-ack:<client port>`` for the answers, kept by the client: the reader
+of each direction registers it, every writer on that clock counts what it sends), so virtual
+time never passes a datagram still on its way and the number of tries is the logic's, not the
+machine's. The counter stays the host's wall clock in microseconds: it is a nonce that must
+grow across runs, not a timer, and no deadline reads it.
 """
 
 from __future__ import annotations
@@ -23,12 +32,34 @@ import hashlib
 import hmac
 import secrets
 import socket
-import threading
 import time
 
-__all__ = ["MagnetClient", "MagnetEmulator", "MagnetError", "sign", "signed", "verify"]
+from .clock import REAL, Clock
+
+__all__ = [
+    "MagnetClient",
+    "MagnetEmulator",
+    "MagnetError",
+    "ack_ledger_key",
+    "request_ledger_key",
+    "sign",
+    "signed",
+    "verify",
+]
 
 MAX_COUNTER = 2**64 - 1
+MAX_DATAGRAM = 256
+POLL_S = 0.5  # the emulator looks for close() this often when no request comes [s]
+
+
+def request_ledger_key(board_port: int) -> str:
+    """The in-flight count of the requests to the emulator on ``board_port``."""
+    return f"magnet:{int(board_port)}"
+
+
+def ack_ledger_key(client_port: int) -> str:
+    """The in-flight count of the answers to the client bound to ``client_port``."""
+    return f"magnet-ack:{int(client_port)}"
 
 
 class MagnetError(RuntimeError):
@@ -63,7 +94,8 @@ def verify(key: bytes, kind: str, data: bytes) -> tuple[int, int] | None:
 
 
 class MagnetClient:
-    """The magnet at ``host:port``; ``key``: the ESP8266's HMAC key (bytes, >= 16)."""
+    """The magnet at ``host:port``; ``key``: the ESP8266's HMAC key (bytes, >= 16);
+    ``clock``: the time of its deadlines and waits."""
 
     def __init__(
         self,
@@ -73,10 +105,12 @@ class MagnetClient:
         key: bytes,
         timeout_s: float = 0.05,
         retries: int = 3,
+        clock: Clock = REAL,
     ) -> None:
         if not isinstance(key, bytes) or len(key) < 16:
             raise ValueError("MagnetClient: key must be at least 16 bytes (the ESP8266's key)")
         self._key = key
+        self._clock = clock
         self.timeout_s, self.retries = float(timeout_s), int(retries)
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -84,7 +118,10 @@ class MagnetClient:
         except OSError as e:  # a name that does not resolve, a network that is not there
             self._sock.close()
             raise MagnetError(f"magnet at {host}:{port}: cannot reach it ({e})") from None
+        self._sock.setblocking(False)  # every wait is the clock's
         self.addr = self._sock.getpeername()
+        # answers on their way to us (a MagnetEmulator on this clock counts what it sends)
+        self._acks_in = clock.ledger(ack_ledger_key(self._sock.getsockname()[1]), lambda: 0)
         self._counter = 0
         self.state: bool | None = None
         self.attempts = 0
@@ -103,15 +140,18 @@ class MagnetClient:
         """Switch the magnet; returns the tries it took. :class:`MagnetError` if none was
         acknowledged within ``timeout_s * (retries + 1)``."""
         want = int(bool(on))
-        start = time.monotonic()
+        start = self._clock.now()
         sent: set[int] = set()
+        requests_out = self._clock.ledger(request_ledger_key(self.addr[1]))  # an emulator's
         for tries in range(1, self.retries + 2):
             self.attempts += 1
             counter = self._next_counter()
             sent.add(counter)
+            requests_out.add_sent(1)
             try:
                 self._sock.send(signed(self._key, "MAGNET", counter, want))
             except OSError as e:
+                requests_out.add_got(1)  # not sent: not in flight
                 raise MagnetError(f"magnet at {self.addr}: send failed ({e})") from None
             # try k waits until start + k * timeout_s: fixed ends, which nothing received moves
             if self._wait_ack(sent, want, start + tries * self.timeout_s):
@@ -126,16 +166,17 @@ class MagnetClient:
         """Wait until ``deadline`` for a valid answer to one of the counters ``sent``; junk,
         foreign or stale datagrams are dropped and do not extend the wait."""
         while True:
-            left = deadline - time.monotonic()
+            left = deadline - self._clock.now()  # checked before every datagram: a flood too
             if left <= 0:
                 return False
-            self._sock.settimeout(left)
             try:
-                data, addr = self._sock.recvfrom(256)
-            except TimeoutError:
-                return False
+                data, addr = self._sock.recvfrom(MAX_DATAGRAM)
+            except (BlockingIOError, InterruptedError):
+                self._clock.wait(None, left, fds=(self._sock,))
+                continue
             except OSError:  # an ICMP "port unreachable" from an earlier send: wait on
                 continue
+            self._acks_in.add_got(1)
             if addr != self.addr:
                 self.dropped["foreign"] += 1
                 continue
@@ -148,39 +189,48 @@ class MagnetClient:
                 return ack[1] == want
 
     def close(self) -> None:
+        self._acks_in.close()  # answers still coming are no longer waited for
         self._sock.close()
 
 
 class MagnetEmulator:
     """The ESP8266's UDP service on ``127.0.0.1:<port>``: checks the MAC under ``key`` (a
     random one by default) and refuses replays. ``refused``: requests refused (malformed,
-    unauthenticated, replayed)."""
+    unauthenticated, replayed). ``clock``: the time its thread waits on.
 
-    def __init__(self, key: str | None = None) -> None:
+    On a virtual clock it counts every datagram it receives (ledger
+    :func:`request_ledger_key`); a test that sends to it from a socket of its own counts its
+    sends there too (``clock.ledger(request_ledger_key(em.port)).add_sent(1)``)."""
+
+    def __init__(self, key: str | None = None, clock: Clock = REAL) -> None:
         self.key = key if key is not None else secrets.token_hex(16)
         self._key = self.key.encode("utf-8")
+        self._clock = clock
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.bind(("127.0.0.1", 0))
-        self._sock.settimeout(0.05)
+        self._sock.setblocking(False)
         self.port = self._sock.getsockname()[1]
+        self._requests_in = clock.ledger(request_ledger_key(self.port), lambda: 0)
         self.on = False
         self.drop = 0
         self.mute = False
         self.requests = 0
         self.refused = 0
         self.last_counter = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="magnet-emulator", daemon=True)
+        self._stop = clock.event()
+        self._thread = clock.thread(self._run, "magnet-emulator")
         self._thread.start()
 
     def _run(self) -> None:
         while not self._stop.is_set():
             try:
-                data, addr = self._sock.recvfrom(256)
-            except TimeoutError:
+                data, addr = self._sock.recvfrom(MAX_DATAGRAM)
+            except (BlockingIOError, InterruptedError):
+                self._clock.wait(self._stop, POLL_S, fds=(self._sock,))
                 continue
             except OSError:
                 return
+            self._requests_in.add_got(1)
             self.requests += 1
             if self.mute:
                 continue
@@ -193,9 +243,15 @@ class MagnetEmulator:
                 continue
             self.last_counter = req[0]
             self.on = req[1] == 1
-            self._sock.sendto(signed(self._key, "ACK", req[0], req[1]), addr)
+            acks_out = self._clock.ledger(ack_ledger_key(addr[1]))  # a client on this clock
+            acks_out.add_sent(1)
+            try:
+                self._sock.sendto(signed(self._key, "ACK", req[0], req[1]), addr)
+            except OSError:
+                acks_out.add_got(1)  # not sent: not in flight
 
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2.0)
+        self._requests_in.close()
         self._sock.close()

@@ -15,7 +15,9 @@ matters, so one bad frame never poisons the filter and a stream of them is ``pos
 
 :class:`FakeMotive` speaks enough NatNet 3.1 (``NAT_CONNECT`` -> ``NAT_SERVERINFO``, then
 ``NAT_FRAMEOFDATA`` with one rigid body) for the ``natnet`` parsers: unicast, to the address
-the client's connect and keep-alives come from, from its command port.
+the client's connect and keep-alives come from, from its command port. On a virtual clock it
+counts what it sends and receives in the link's ledgers (:mod:`.natnet_link`); a test sending
+to the client from the server's socket goes through :meth:`FakeMotive.send_raw`, which counts.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ import numpy as np
 from ...sysid.motive import planar_state
 from ...validation import check_number
 from .clock import REAL, Clock
+from .natnet_link import frames_ledger_key, requests_ledger_key
 
 __all__ = ["FakeMotive", "MocapClient", "MocapConfig", "PoseFilter", "pose_to_motive"]
 
@@ -138,7 +141,6 @@ class MocapClient:
         from .natnet_link import NatNetLink
 
         self._clock = clock
-        self._frames_in = clock.ledger(f"natnet:{config.command_port}")  # FakeMotive's count
         self.config = config
         self._filter = PoseFilter(config.alpha, config.beta)
         self._lock = threading.Lock()
@@ -149,7 +151,7 @@ class MocapClient:
         self.frames = 0
         self.bad_poses = 0  # frames of our body with a non-finite or impossible pose: dropped
         try:
-            self._link = NatNetLink(config, self._frame)
+            self._link = NatNetLink(config, self._frame, clock=clock)
         except TimeoutError:
             raise TimeoutError(
                 f"no NatNet server answered at {config.server}:{config.command_port} within "
@@ -171,7 +173,6 @@ class MocapClient:
 
     def _frame(self, frame: object) -> None:
         now = self._clock.now()
-        self._frames_in.add_got(1)
         for rb in getattr(frame, "rigid_bodies", None) or ():
             if rb.id_num != self.config.rigid_body_id:
                 continue
@@ -212,7 +213,6 @@ class MocapClient:
             return None if self.q is None else self.q.copy()
 
     def close(self) -> None:
-        self._frames_in.close()  # frames still coming are no longer waited for
         self._link.close()
 
 
@@ -256,8 +256,8 @@ class FakeMotive:
         self._sock.bind(("127.0.0.1", 0))
         self._sock.settimeout(0.0)
         self.command_port = self._sock.getsockname()[1]
-        # frames sent until the client's callback took them (time waits for frames in flight)
-        self._frames_out = clock.ledger(f"natnet:{self.command_port}", lambda: 0)
+        # the client's requests until this server read them (time waits for them in flight)
+        self._requests_in = clock.ledger(requests_ledger_key(self.command_port), _none)
         self._client: tuple[str, int] | None = None
         self._frame = 0
         self._stop = clock.event()
@@ -303,7 +303,17 @@ class FakeMotive:
     def send_raw(self, data: bytes) -> None:
         """Send ``data`` to the client from this server's socket (tests: garbled packets)."""
         if self._client is not None:
-            self._sock.sendto(data, self._client)
+            self._send(data, self._client)
+
+    def _send(self, data: bytes, addr: tuple[str, int]) -> None:
+        """One datagram to the client, counted in flight until its link read it."""
+        out = self._clock.ledger(frames_ledger_key(addr[1]))  # a NatNetLink on this clock
+        out.add_sent(1)
+        try:
+            self._sock.sendto(data, addr)
+        except OSError:
+            out.add_got(1)  # not sent: not in flight
+            raise
 
     def _run(self) -> None:
         next_t = self._clock.now()
@@ -313,9 +323,13 @@ class FakeMotive:
                     data, addr = self._sock.recvfrom(2048)
                 except (BlockingIOError, OSError):
                     break
+                self._requests_in.add_got(1)
                 if len(data) >= 4 and struct.unpack_from("<H", data)[0] == NAT_CONNECT:
                     self._client = addr
-                    self._sock.sendto(self._server_info(), addr)
+                    try:
+                        self._send(self._server_info(), addr)
+                    except OSError:
+                        pass  # lost: the client asks again
                 elif self._client is None:
                     self._client = addr
             now = self._clock.now()
@@ -325,15 +339,19 @@ class FakeMotive:
                     next_t = now + self.period
                 if self._client is not None and not self.frozen:
                     try:
-                        frame = self._data_frame(*self.pose_fn())
-                        self._frames_out.add_sent(1)
-                        self._sock.sendto(frame, self._client)
+                        self._send(self._data_frame(*self.pose_fn()), self._client)
                     except OSError:
-                        self._frames_out.add_got(1)  # not sent: not in flight
+                        pass  # lost, as a datagram may be
             wait_s = max(0.0, next_t - self._clock.now())  # a request wakes it sooner
             self._clock.wait(self._stop, wait_s, fds=(self._sock,))
 
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2.0)
+        self._requests_in.close()
         self._sock.close()
+
+
+def _none() -> int:
+    """Datagrams readable that count as arrived: none (each is counted when read)."""
+    return 0

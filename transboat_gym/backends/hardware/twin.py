@@ -67,7 +67,7 @@ class DigitalTwin:
         self.thruster_board = BoardEmulator(clock=clock)
         self.servo_board = BoardEmulator(boot_angle_cdeg=boot, clock=clock)
         self.motive = FakeMotive(self.pose, rate_hz=mocap_rate_hz * self.time_scale, clock=clock)
-        self.magnet = MagnetEmulator() if magnet else None
+        self.magnet = MagnetEmulator(clock=clock) if magnet else None
         self._stop = clock.event()
         self._thread = clock.thread(self._run, "twin-physics")
         self._thread.start()
