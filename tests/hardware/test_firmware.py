@@ -212,24 +212,46 @@ def test_boot_announcement_is_read_after_opening(build):
         assert s.ask(p.Arm()).armed
         s.link.close()
         opened: list = []
-        th = threading.Thread(target=lambda: opened.append(BoardLink(s.pty, reset_wait_s=5.0)))
+
+        def open_link() -> None:
+            link = BoardLink(s.pty, reset_wait_s=5.0)
+            opened.append((link, time.monotonic()))
+
+        th = threading.Thread(target=open_link)
         th.start()
-        time.sleep(0.3)  # the port is open: now the DTR pulse resets the board
+        # the port is open (the link's descriptor exists, however slowly the thread ran):
+        # now the DTR pulse resets the board
+        deadline = time.monotonic() + 10
+        while not _open_here(s.pty) and time.monotonic() < deadline:
+            time.sleep(0.005)
+        assert _open_here(s.pty), "the link did not open the pty within 10 s"
+        t_reset = time.monotonic()
         s.proc.stdin.write(b"R")
         s.proc.stdin.flush()
         th.join(timeout=10)
         assert opened, "the link did not open"
-        s.link = opened[0]
+        s.link, t_opened = opened[0]
         tel = s.link.boot_telemetry
         assert tel is not None and tel.ack_seq == 0 and not tel.armed, tel
         assert tel.pulse_us == (1500,) * 4 and tel.since_valid_ms == 0
         # the announcement (ack_seq 0, above) ended the wait, not the 5 s timeout, whose probe
-        # would be acknowledged with its own seq; the wait spans the 0.3 s before the reset.
-        # No upper bound in seconds: simavr's speed is the host's
-        assert s.link.boot_s > 0.25
+        # would be acknowledged with its own seq; and the wait ended after the reset (an order
+        # of events: simavr's speed is the host's)
+        assert t_opened > t_reset
         assert not s.ask(p.Heartbeat()).armed  # it really rebooted: disarmed
     finally:
         s.close()
+
+
+def _open_here(path: str) -> bool:
+    """Whether this process holds a descriptor open on ``path`` (Linux ``/proc``)."""
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            if os.readlink(f"/proc/self/fd/{fd}") == path:
+                return True
+        except OSError:
+            continue
+    return False
 
 
 def test_fuzz_garbage_keeps_the_firmware_running_and_its_state(sim):

@@ -1,4 +1,6 @@
-"""The run log is never appended to: each run gets a file of its own (issue 15)."""
+"""The run log is never appended to: each run gets a file of its own; its times are its
+clock's; its reader names a binary file and skips a torn last line (issue 15). Backends on the
+virtual clock (``conftest.clock``)."""
 
 from __future__ import annotations
 
@@ -72,22 +74,15 @@ def test_runs_opening_the_same_name_at_once_get_one_file_each(tmp_path):
         assert len(heads) == 1
 
 
-def _generous(cfg: dict) -> dict:
-    """Limits no loaded machine reaches: this test is about the files, not timing."""
-    cfg.update(safety={"step_timeout_s": 1.0, "link_timeout_s": 0.25})
-    cfg["mocap"] = {**cfg["mocap"], "stale_s": 0.5}
-    return cfg
-
-
-def test_two_backends_started_in_the_same_second_write_two_logs(tmp_path):
+def test_two_backends_started_in_the_same_second_write_two_logs(tmp_path, clock):
     need_hw_extra()
     from transboat_gym.backends.base import Command
     from transboat_gym.backends.hardware import HardwareBackend
     from transboat_gym.backends.hardware.twin import DigitalTwin
 
     template = str(tmp_path / "boat-{time}.jsonl")
-    with DigitalTwin(time_scale=2.0) as a, DigitalTwin(time_scale=2.0) as b:
-        backends = [HardwareBackend(_generous(t.config(log=template))) for t in (a, b)]
+    with DigitalTwin(clock=clock) as a, DigitalTwin(clock=clock) as b:  # the default limits
+        backends = [HardwareBackend(t.config(log=template), clock=clock) for t in (a, b)]
         try:
             for be in backends:
                 be.reset()
@@ -124,3 +119,55 @@ def test_a_non_finite_number_is_logged_as_null_never_as_a_nan_token(tmp_path):
             json.loads(line, parse_constant=_refuse)
     rec = read_samples(log.path)[0]
     assert rec["x"] is None and rec["u"] is None and rec["f"][1] is None
+
+
+def test_the_log_stamps_the_time_of_its_clock(tmp_path):
+    from transboat_gym.backends.hardware.clock import VirtualClock
+
+    with VirtualClock(start_s=1000.0) as clock:
+        log = RunLog(tmp_path / "run.jsonl", clock=clock)
+        for k in range(3):
+            clock.sleep(0.25)
+            log.sample(np.zeros(6), np.zeros(4), 0.0)
+            log.event("tx", seq=k)
+        log.close()
+    assert [r["t"] for r in read_samples(log.path)] == [0.25, 0.5, 0.75]
+    assert [r["t"] for r in read_events(log.path)] == [0.25, 0.5, 0.75]
+
+
+def test_a_virtual_clock_run_logs_virtual_times(tmp_path, clock):
+    """The backend hands its clock to its log: one sample per control period of 0.1 s."""
+    need_hw_extra()
+    from transboat_gym.backends.base import Command
+    from transboat_gym.backends.hardware import HardwareBackend
+    from transboat_gym.backends.hardware.twin import DigitalTwin
+
+    with DigitalTwin(clock=clock) as twin:
+        with HardwareBackend(twin.config(log=tmp_path / "run.jsonl"), clock=clock) as be:
+            be.reset()
+            for _ in range(5):
+                be.apply(Command(np.zeros(4), 0.0))
+                be.observe()
+    t = np.array([r["t"] for r in read_samples(be.log.path)])
+    assert np.allclose(np.diff(t), 0.1, atol=1e-9)  # the pacer's ticks, exactly
+
+
+def test_a_binary_log_is_an_error_naming_the_file(tmp_path):
+    path = tmp_path / "run.jsonl"
+    path.write_bytes(b'{"t": 0.0}\n\xff\xfe\x00garbage\n')
+    with pytest.raises(ValueError, match=r"run log .*run\.jsonl is not UTF-8 text .*line 2"):
+        read_samples(path)
+    with pytest.raises(ValueError, match=r"run log .*run\.events\.jsonl does not exist"):
+        read_events(path)
+
+
+def test_a_torn_last_line_is_skipped_and_a_bad_line_before_it_is_an_error(tmp_path):
+    log = RunLog(tmp_path / "run.jsonl")
+    _run(log, 3)
+    with open(log.path, "ab") as fh:
+        fh.write(b'{"t": 9.0, "x": 0.')  # the crash tore the last line
+    assert len(read_samples(log.path)) == 3
+    with open(log.path, "ab") as fh:
+        fh.write(b"\n{}\n")  # now it is a line in the middle
+    with pytest.raises(ValueError, match=r"run\.jsonl: line 5 is not JSON"):
+        read_samples(log.path)
