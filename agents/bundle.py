@@ -21,7 +21,6 @@ you trust.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 from pathlib import Path
@@ -29,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from transboat_gym.files import first_mismatch, sha256_file
 from transboat_gym.validation import reject_unknown
 
 __all__ = [
@@ -42,7 +42,6 @@ __all__ = [
     "decode_value",
     "encode_value",
     "manifest_for",
-    "sha256_file",
     "space_from_json",
     "space_to_json",
     "verify_manifest",
@@ -67,15 +66,6 @@ POLICY_FIELDS = ("class", "kwargs", "observation_space", "action_space")
 
 class BundleError(ValueError):
     """An agent bundle that is incomplete, fails its manifest or has a field out of range."""
-
-
-def sha256_file(path: Path) -> str:
-    """The SHA-256 hex digest of the file ``path``."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def manifest_for(directory: Path) -> dict[str, Any]:
@@ -119,15 +109,14 @@ def verify_manifest(directory: Path) -> None:
     if not isinstance(digests, dict) or set(digests) != {META, WEIGHTS}:
         listed = sorted(digests) if isinstance(digests, dict) else digests
         raise BundleError(f"{manifest_file}: sha256 must list {META} and {WEIGHTS}, got {listed}")
-    for name, digest in digests.items():
-        f = directory / name
-        if not f.is_file():
-            raise BundleError(f"agent bundle {directory}: {name} is missing")
-        if sha256_file(f) != digest:
-            raise BundleError(
-                f"agent bundle {directory}: {name} does not match its SHA-256 in {MANIFEST} "
-                "(truncated, changed or replaced)"
-            )
+    bad = first_mismatch(directory, digests)
+    if bad is not None and bad[1] == "missing":
+        raise BundleError(f"agent bundle {directory}: {bad[0]} is missing")
+    if bad is not None:
+        raise BundleError(
+            f"agent bundle {directory}: {bad[0]} does not match its SHA-256 in {MANIFEST} "
+            "(truncated, changed or replaced)"
+        )
 
 
 # ---------------------------------------------------------------------------- the recipe

@@ -18,7 +18,6 @@ to use someone else's agent, take its agent bundle (:mod:`agents.bundle`: no pic
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import re
@@ -30,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from transboat_gym.files import atomic_write_dir
+from transboat_gym.files import atomic_write_dir, first_mismatch, sha256_file
 
 __all__ = [
     "NORMALIZATION",
@@ -154,14 +153,6 @@ def remove_stale_temporaries(*dirs: str | Path) -> list[Path]:
     return removed
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def write_checkpoint(
     root: str | Path, model: Any, vecnormalize: Any | None, state: dict[str, Any], keep: int = _KEEP
 ) -> Path:
@@ -181,7 +172,7 @@ def write_checkpoint(
             model.save_replay_buffer(tmp / "replay_buffer.pkl")
         if vecnormalize is not None:
             write_normalization(tmp / NORMALIZATION, vecnormalize)
-        files = {p.name: _sha256(p) for p in sorted(tmp.iterdir())}
+        files = {p.name: sha256_file(p) for p in sorted(tmp.iterdir())}
         meta = {**state, "num_timesteps": steps, "files": files, "written_at": time.time()}
         with open(tmp / "state.json", "w") as fh:
             json.dump(meta, fh, indent=1)
@@ -228,13 +219,12 @@ def verify_checkpoint(path: str | Path) -> dict[str, Any]:
             "written by an older transboat-gym or changed by someone; retrain, or delete this "
             "checkpoint directory to resume from the previous one"
         )
-    for name, digest in files.items():
-        f = path / name
-        if not f.is_file():
-            raise CorruptCheckpointError(f"checkpoint {path}: {name} is missing")
-        if _sha256(f) != digest:
-            raise CorruptCheckpointError(
-                f"checkpoint {path}: {name} does not match its checksum (truncated or changed); "
-                "delete this checkpoint directory to resume from the previous one"
-            )
+    bad = first_mismatch(path, files)
+    if bad is not None and bad[1] == "missing":
+        raise CorruptCheckpointError(f"checkpoint {path}: {bad[0]} is missing")
+    if bad is not None:
+        raise CorruptCheckpointError(
+            f"checkpoint {path}: {bad[0]} does not match its checksum (truncated or changed); "
+            "delete this checkpoint directory to resume from the previous one"
+        )
     return state

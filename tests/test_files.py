@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import stat
 
 import pytest
 
 from transboat_gym import files
+from transboat_gym.files import first_mismatch, sha256_file
 
 
 def test_atomic_write_leaves_no_temporary_file(tmp_path):
@@ -74,3 +76,15 @@ def test_a_directory_replaces_the_old_one_whole(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["ckpt"]
     with pytest.raises(ValueError, match="left no directory"):
         files.atomic_write_dir(target, lambda tmp: None)
+
+
+def test_first_mismatch_names_a_missing_or_changed_file(tmp_path):
+    (tmp_path / "a").write_bytes(b"alpha")
+    (tmp_path / "b").write_bytes(b"beta")
+    digests = {"a": sha256_file(tmp_path / "a"), "b": sha256_file(tmp_path / "b")}
+    assert digests["a"] == hashlib.sha256(b"alpha").hexdigest()
+    assert first_mismatch(tmp_path, digests) is None
+    (tmp_path / "b").write_bytes(b"beta!")
+    assert first_mismatch(tmp_path, digests) == ("b", "changed")
+    (tmp_path / "a").unlink()
+    assert first_mismatch(tmp_path, digests) == ("a", "missing")

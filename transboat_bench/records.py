@@ -44,6 +44,21 @@ def _nan_to_none(x: float) -> float | None:
     return None if x is None or not math.isfinite(x) else float(x)
 
 
+def _identity(spec: Any) -> dict[str, Any]:
+    """The keys of an episode's line that say which episode it is (the spec's identity)."""
+    return {
+        "id": spec.id,
+        "config": spec.config,
+        "suite": spec.suite,
+        "task": spec.task,
+        "env": spec.env_id,
+        "policy": spec.policy,
+        "form": spec.form,
+        "sea": spec.sea,
+        "seed": spec.seed,
+    }
+
+
 def record(
     spec: Any,
     steps: int,
@@ -64,15 +79,7 @@ def record(
     the policy and the reasons, and the summary leaves it out of the rows."""
     reasons = [*failures(metrics), *(invalid or [])]
     out = {
-        "id": spec.id,
-        "config": spec.config,
-        "suite": spec.suite,
-        "task": spec.task,
-        "env": spec.env_id,
-        "policy": spec.policy,
-        "form": spec.form,
-        "sea": spec.sea,
-        "seed": spec.seed,
+        **_identity(spec),
         **fields,
         "steps": steps,
         "terminated": terminated,
@@ -94,15 +101,7 @@ def failed(spec: Any, error: str, wall_s: float) -> dict[str, Any]:
     metrics, no trace. :func:`is_failed` tells it from a finished episode's."""
     fields = {"boats": spec.boats, "layout": spec.layout} if spec.boats is not None else {}
     return {
-        "id": spec.id,
-        "config": spec.config,
-        "suite": spec.suite,
-        "task": spec.task,
-        "env": spec.env_id,
-        "policy": spec.policy,
-        "form": spec.form,
-        "sea": spec.sea,
-        "seed": spec.seed,
+        **_identity(spec),
         **fields,
         "steps": 0,
         "terminated": False,

@@ -15,14 +15,22 @@ files get the usual mode (``0o666`` less the umask), as ``open`` would give them
 
 from __future__ import annotations
 
+import hashlib
 import os
 import secrets
 import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
-__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_dir", "atomic_write_text"]
+__all__ = [
+    "atomic_write",
+    "atomic_write_bytes",
+    "atomic_write_dir",
+    "atomic_write_text",
+    "first_mismatch",
+    "sha256_file",
+]
 
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)
@@ -80,3 +88,27 @@ def atomic_write_dir(path: str | os.PathLike[str], write: Callable[[Path], objec
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return path
+
+
+def sha256_file(path: str | os.PathLike[str]) -> str:
+    """The SHA-256 hex digest of the file ``path``, read in 1 MiB chunks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def first_mismatch(
+    directory: str | os.PathLike[str], digests: Mapping[str, str]
+) -> tuple[str, str] | None:
+    """The first file named in ``digests`` (name -> SHA-256 hex) that is not as listed under
+    ``directory``: ``(name, "missing")`` or ``(name, "changed")``; ``None`` when all match.
+    Callers raise their own error (a checkpoint's, a bundle's) naming the file."""
+    for name, digest in digests.items():
+        f = Path(directory) / name
+        if not f.is_file():
+            return name, "missing"
+        if sha256_file(f) != digest:
+            return name, "changed"
+    return None
