@@ -30,7 +30,7 @@ import numpy as np
 
 from ..sim import SimBackend
 from .clock import REAL, Clock
-from .emulator import BoardEmulator
+from .emulator import NEUTRAL_US, BoardEmulator
 from .magnet import MagnetEmulator
 from .mocap import FakeMotive
 
@@ -61,6 +61,10 @@ class DigitalTwin:
         self.servo_deg = servo_deg
         self.plant = SimBackend(dt=physics_dt)
         self.plant.reset(np.asarray(q0, dtype=np.float64), l0)
+        # The first step of a plant loads its compiled kernels (~0.1 s holding the GIL): do it
+        # on a throwaway plant before any thread runs, so it never stalls the Motive stream
+        # (on the real clock a 0.1 s gap after reset() is a pose_stale fault).
+        SimBackend(dt=physics_dt).apply_pulses((NEUTRAL_US,) * 4, l0)
         self._lock = threading.Lock()
         self.physics_steps = 0
         boot = round(100 * servo_deg[0] + 100 * (servo_deg[1] - servo_deg[0]) * l0 / 0.5)
