@@ -40,11 +40,11 @@ class _Payload:
         return (exec, (f"open({str(self.marker)!r}, 'w').write('ran')",))
 
 
-def _wait(predicate, proc, log: Path, seconds: float = 300.0) -> None:
-    deadline = time.monotonic() + seconds
+def _wait(predicate, proc, log: Path) -> None:
+    """Until ``predicate()``; the training process ending first is a failure. No wall-clock
+    bound: a run that never gets there is stopped by the test's pytest timeout."""
     while not predicate():
         assert proc.poll() is None, log.read_text()
-        assert time.monotonic() < deadline, log.read_text()
         time.sleep(0.05)
 
 

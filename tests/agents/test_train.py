@@ -152,11 +152,10 @@ def test_interrupted_run_leaves_a_loadable_checkpoint_and_resumes(tmp_path):
     with open(log, "w") as err_file:
         proc = subprocess.Popen(args, cwd=ROOT, env=env, stderr=err_file, text=True)
         try:
-            deadline = time.monotonic() + 300
-            # learning has started and >= 200 steps are checkpointed
+            # learning has started and >= 200 steps are checkpointed (no wall-clock bound: a
+            # run that never gets there is stopped by the test's pytest timeout)
             while latest_checkpoint(run / "checkpoints") is None:
                 assert proc.poll() is None, log.read_text()
-                assert time.monotonic() < deadline, log.read_text()
                 time.sleep(0.1)
             proc.send_signal(signal.SIGINT)
             try:

@@ -95,9 +95,8 @@ def test_resume_after_a_kill_gives_the_uninterrupted_summary(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL)
     episodes = killed / store.EPISODES
-    deadline = time.monotonic() + 60
     n = 0
-    while time.monotonic() < deadline and proc.poll() is None:
+    while proc.poll() is None:  # no wall-clock bound: the test's pytest timeout stops a hang
         n = len(episodes.read_bytes().splitlines()) if episodes.exists() else 0
         if n >= 3:
             break

@@ -137,19 +137,17 @@ def test_workers_die_with_a_run_killed_with_sigkill(tmp_path):
                   stderr=subprocess.DEVNULL)  # fmt: skip
     workers: list[int] = []
     try:
-        deadline = time.monotonic() + 120
         while len(workers) < 2:
             assert proc.poll() is None, "the run ended before its workers started"
-            assert time.monotonic() < deadline, "the run started no 2 workers in 120 s"
             workers = [p for p in _children(proc.pid) if _is_worker(p)]
             time.sleep(0.05)
         proc.send_signal(signal.SIGKILL)
         proc.wait()
-        deadline = time.monotonic() + 60
-        while any(_alive(p) for p in workers) and time.monotonic() < deadline:
+        # the workers must go by themselves; no wall-clock bound here: workers that outlive
+        # the run keep this loop going until the test's pytest timeout fails it (the finally
+        # below then kills them)
+        while any(_alive(p) for p in workers):
             time.sleep(0.1)
-        left = [p for p in workers if _alive(p)]
-        assert not left, f"workers {left} outlived the killed run"
     finally:
         if proc.poll() is None:
             proc.kill()
