@@ -189,7 +189,9 @@ def space_from_json(data: Any, where: str) -> Any:
 
     if not isinstance(data, dict):
         raise BundleError(f"{where} must be an object, got {data!r}")
-    reject_unknown(data, ("type", "shape", "dtype", "low", "high"), f"field in {where}")
+    reject_unknown(
+        data, ("type", "shape", "dtype", "low", "high"), f"field in {where}", error=BundleError
+    )
     if data.get("type") != "Box" or data.get("dtype") not in ("float32", "float64"):
         raise BundleError(f"{where} must be a float32/float64 Box, got {data.get('type')!r} "
                           f"{data.get('dtype')!r}")  # fmt: skip
@@ -258,10 +260,7 @@ def check_meta(meta: Any, where: str) -> dict[str, Any]:
 
     if not isinstance(meta, dict):
         raise BundleError(f"{where} must hold a JSON object, got {type(meta).__name__}")
-    try:
-        reject_unknown(meta, META_FIELDS, f"field in {where}:")
-    except ValueError as exc:
-        raise BundleError(str(exc)) from None
+    reject_unknown(meta, META_FIELDS, f"field in {where}:", error=BundleError)
     for key in ("algo", "env_id", "policy"):
         if key not in meta:
             raise BundleError(f"{where} lacks {key!r}")
@@ -292,10 +291,7 @@ def check_meta(meta: Any, where: str) -> dict[str, Any]:
     policy = meta["policy"]
     if not isinstance(policy, dict):
         raise BundleError(f"{where}: policy must be an object, got {policy!r}")
-    try:
-        reject_unknown(policy, POLICY_FIELDS, f"field in {where} policy:")
-    except ValueError as exc:
-        raise BundleError(str(exc)) from None
+    reject_unknown(policy, POLICY_FIELDS, f"field in {where} policy:", error=BundleError)
     if not isinstance(policy.get("class"), str) or not isinstance(policy.get("kwargs"), dict):
         raise BundleError(f"{where}: policy.class must be a string and policy.kwargs an object")
     obs_space = space_from_json(
@@ -315,10 +311,7 @@ def check_meta(meta: Any, where: str) -> dict[str, Any]:
 def _check_normalization(norm: Any, n: int, where: str) -> None:
     if not isinstance(norm, dict):
         raise BundleError(f"{where} must be an object or null, got {norm!r}")
-    try:
-        reject_unknown(norm, NORM_FIELDS, f"field in {where}:")
-    except ValueError as exc:
-        raise BundleError(str(exc)) from None
+    reject_unknown(norm, NORM_FIELDS, f"field in {where}:", error=BundleError)
     missing = [f for f in NORM_FIELDS if f not in norm]
     if missing:
         raise BundleError(f"{where} lacks {', '.join(missing)}")

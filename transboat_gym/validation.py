@@ -124,13 +124,17 @@ def parse_enum(cls: type[E], value: Any, name: str) -> E:
 
 
 def reject_unknown(
-    given: Mapping[str, Any] | Iterable[str], allowed: Iterable[str], what: str
+    given: Mapping[str, Any] | Iterable[str],
+    allowed: Iterable[str],
+    what: str,
+    error: type[ValueError] = ValueError,
 ) -> None:
-    """Raise if ``given`` has names outside ``allowed``, listing the valid ones."""
+    """Raise ``error`` (a ``ValueError`` or a subclass of it, e.g. a file format's own) if
+    ``given`` has names outside ``allowed``, listing the valid ones."""
     allowed = sorted(allowed)
     unknown = sorted(set(given) - set(allowed))
     if unknown:
-        raise ValueError(
+        raise error(
             f"unknown {what} {', '.join(map(repr, unknown))}; valid ones are: {', '.join(allowed)}"
         )
 
