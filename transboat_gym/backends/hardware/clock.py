@@ -164,12 +164,14 @@ class RealClock:
             self.sleep(timeout_s)
             return False
         deadline = time.monotonic() + max(0.0, timeout_s)
+        # an Event cannot be selected on: with one, poll it every 5 ms; without, one select
+        slice_s = math.inf if event is None else 0.005
         while True:
             if event is not None and event.is_set():
                 return True
             left = deadline - time.monotonic()
             try:
-                r, _, _ = select.select(list(fds), [], [], max(0.0, min(left, 0.005)))
+                r, _, _ = select.select(list(fds), [], [], max(0.0, min(left, slice_s)))
             except (OSError, ValueError):
                 return True
             if r:
