@@ -106,7 +106,7 @@ def test_the_bridge_kernels_depend_on_what_they_inline_and_read():
     bridge = {_rel(p) for p in kc.kernel_sources("tasks/bridge.py")}
     # callees inlined (pickup, docking), constants read (bridge_design <- blocks <- dynamics)
     assert {"tasks/pickup.py", "tasks/docking.py", "tasks/bridge_design.py"} <= bridge
-    assert {"tasks/blocks.py", "dynamics/params.py", "dynamics/data/realistic_drag.json"} <= bridge
+    assert {"tasks/blocks.py", "dynamics/params.py"} <= bridge
     assert "envs/base.py" not in bridge and "tasks/tracking.py" not in bridge
     assert [_rel(p) for p in kc.kernel_sources("envs/actions.py")] == ["envs/actions.py"]
     # composed.py imports water only inside a function; it inlines kernels.py's and trig.py's

@@ -2,20 +2,23 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from transboat_gym import labdata
 from transboat_gym.dynamics import PAPER_PARAMS, fossen, step_plant
-from transboat_gym.dynamics.drag import QuadraticDrag, load_realistic_drag, realistic_drag_path
+from transboat_gym.dynamics.drag import QuadraticDrag, load_realistic_drag
 
-DRAG = load_realistic_drag()
-TOOL = Path(__file__).resolve().parents[2] / "tools" / "identify_drag.py"
+#: A drag of the size the lab's takes gave with Table II's masses held (before issue 16): the
+#: steady-speed tests need one that dominates Table II's linear damping.
+DRAG = QuadraticDrag(X_uu=[-577.137, 700.766, 88.7249], N_rr=[116.489, 14.7356, 3.07105])
+
+
+def test_the_realistic_drag_is_the_identified_plants():
+    from transboat_gym.dynamics.identified import load_identified_plant
+
+    assert load_realistic_drag() is load_identified_plant().drag
 
 
 def test_shipped_coefficients_are_positive_and_symmetric():
@@ -100,24 +103,3 @@ def test_bad_drag_raises(kwargs, match):
 def test_at_rejects_out_of_range_expansion():
     with pytest.raises(ValueError, match=r"l must lie in \[0.0, 0.5\] m"):
         DRAG.at(0.6)
-
-
-@pytest.mark.slow
-@pytest.mark.labdata
-def test_shipped_json_equals_what_the_tool_regenerates(monkeypatch):
-    if labdata.find_lab_data() is None:
-        pytest.skip(
-            "real TransBoat data not found: set TRANSBOAT_LAB_DATA or place "
-            "shared/data/transboat-lab beside the checkout"
-        )
-    spec = importlib.util.spec_from_file_location("identify_drag", TOOL)
-    tool = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "identify_drag", tool)
-    spec.loader.exec_module(tool)
-    doc, scores = tool.identify(labdata.extract_lab_archive())
-    # byte for byte: what --check compares
-    assert json.dumps(doc, indent=2) + "\n" == realistic_drag_path().read_text()
-    assert doc["_held_out_rms"]["n_takes"] == len(scores["runs"]) > 40
-    # on takes it was not fitted on, Table II + this drag predicts the velocities to ~0.1 m/s
-    # and ~0.07 rad/s (Table II alone: 0.45 m/s, 4.0 rad/s; docs/design/sysid.md)
-    assert scores["rms_speed"] < 0.12 and scores["rms_r"] < 0.08

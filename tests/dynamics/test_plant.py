@@ -109,11 +109,15 @@ def test_realistic_plant_runs_and_rolls():
 
 def test_thrust_lag_and_limits_reach_the_command():
     config = PlantConfig.realistic(sea=None, sensor=None)
-    out = run(config, np.zeros((1, 6)), np.array([[5.0, 50.0, -5.0, 0.0]]), 0.0, 20)
+    cmd = np.array([[5.0, 50.0, -5.0, 0.0]])
+    out = run(config, np.zeros((1, 6)), cmd, 0.0, 60)  # 6 s: 22 lag time constants
     first, last = out[0][0].thrust[0], out[-1][0].thrust[0]
-    assert 0 < first[0] < 5.0  # lagging after one step
-    np.testing.assert_allclose(last[[0, 2, 3]], [5.0, -5.0, 0.0], atol=1e-4)
+    target = config.thrusters.target(cmd)[0]  # clipped, then the in-water calibration
+    assert 0 < first[0] < target[0]  # lagging after one step
+    np.testing.assert_allclose(last, target, atol=1e-4)
     assert last[1] == pytest.approx(config.thrusters.limits.f_max_N[1], abs=1e-4)  # saturated
+    # the calibration is exact at the plateau and stronger than the dynamometer near neutral
+    assert abs(target[0]) > 5.0 and abs(target[2]) > 5.0
 
 
 def test_substeps_converge_in_waves():

@@ -35,11 +35,14 @@ def test_dt_above_the_stability_limit_is_refused(env_id, vector):
 
 
 def test_dt_limit_counts_the_realistic_plant_and_the_randomisation():
-    """The realistic plant's quadratic drag at full-thrust speed (checked per sub-step) and a
-    randomisation's lightest, most damped boat shorten the limit."""
+    """The realistic plant's limit is checked per sub-step with its quadratic drag at
+    full-thrust speed (the identified boat is heavier than Table II's: its limit, 5.07 s, is
+    above the paper model's 3.07 s), and a randomisation's lightest, most damped boat shortens
+    the limit."""
     gym.make("TransBoat/Tracking-v0", dt=2.0).close()  # below the paper model's 3.07 s
-    with pytest.raises(ValueError, match=r"sub-step 0\.4 s = dt / 5\) " + LIMIT + ".*drag"):
-        gym.make("TransBoat/Tracking-v0", dt=2.0, fidelity="realistic")
+    gym.make("TransBoat/Tracking-v0", dt=3.0, fidelity="realistic").close()
+    with pytest.raises(ValueError, match=r"sub-step 1\.6 s = dt / 5\) " + LIMIT + ".*drag"):
+        gym.make("TransBoat/Tracking-v0", dt=8.0, fidelity="realistic")
     with pytest.raises(ValueError, match=LIMIT + r".*with randomize = 0\.5"):
         gym.make("TransBoat/Tracking-v0", dt=2.0, randomize=0.5)
 

@@ -202,3 +202,16 @@ def test_tracking_helpers():
     assert tracked_frames(t, eta).tolist() == [True, True, False, True, True]
     psi = np.array([0.0, 0.01, 0.02 + np.pi, 0.03 + np.pi, 0.04])
     np.testing.assert_allclose(unflip_heading(psi), [0.0, 0.01, 0.02, 0.03, 0.04], atol=1e-12)
+
+
+@pytest.mark.parametrize("flip_quarters", [1, 2, -1])
+def test_unflip_heading_takes_the_orientation_most_frames_agree_on(flip_quarters):
+    """Two of the lab's takes start with a few frames solved turned by 90 resp. 180 deg and
+    keep the other solution: the first frame is the wrong one there."""
+    true = 0.3 + 0.01 * np.arange(200)
+    psi = true.copy()
+    psi[:3] += flip_quarters * 0.5 * np.pi  # the first three frames flipped
+    psi[120:125] -= 0.5 * np.pi  # and a short flip later, as usual
+    out = unflip_heading((psi + np.pi) % (2 * np.pi) - np.pi)
+    wrapped = (out - true + np.pi) % (2 * np.pi) - np.pi
+    np.testing.assert_allclose(wrapped, 0.0, atol=1e-9)

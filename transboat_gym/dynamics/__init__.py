@@ -30,6 +30,7 @@ from .fossen import (
     step_reference,
 )
 from .hull import HULL, Hull
+from .identified import IdentifiedBoat, IdentifiedPlant, load_identified_plant
 from .mechanism import (
     DEFAULT_EXPANSION_RATE_M_S,
     EXPANSION_RANGE_M,
@@ -65,6 +66,7 @@ from .stability import (
 )
 from .thrusters import (
     DEFAULT_THRUST_TIME_CONSTANT_S,
+    ThrustCalibration,
     ThrusterDynamics,
     ThrusterLimits,
     first_order_lag,
@@ -99,6 +101,8 @@ __all__ = [
     "Current",
     "Hull",
     "Hydro",
+    "IdentifiedBoat",
+    "IdentifiedPlant",
     "JonswapSea",
     "Measurement",
     "MocapSensor",
@@ -111,6 +115,7 @@ __all__ = [
     "ScissorMechanism",
     "SensorState",
     "StabilityLimit",
+    "ThrustCalibration",
     "ThrusterDynamics",
     "ThrusterLimits",
     "TransBoatParams",
@@ -133,6 +138,7 @@ __all__ = [
     "force_to_command",
     "force_to_pulse_us",
     "kinetic_energy",
+    "load_identified_plant",
     "load_params",
     "load_realistic_drag",
     "mass_matrix",

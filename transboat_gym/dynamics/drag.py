@@ -7,21 +7,16 @@ writes the damping of a surface vessel as linear plus quadratic, ``D(nu) = D_l +
 with ``D_n = diag(X_|u|u |u|, Y_|v|v |v|, N_|r|r |r|)``; this module holds the quadratic
 coefficients as polynomials in the expansion ``l`` like Table II (Eq. 18), ``X_uu = Y_vv`` by
 the hull's symmetry, and hands them to :func:`transboat_gym.dynamics.api.step_plant` as
-``quad_drag``. The linear terms stay Table II's. The shipped values
-(``data/realistic_drag.json``) are identified from the logs by ``tools/identify_drag.py``:
-the system-identification package's ``rich`` model (Table II + this drag + the 0.15 s thrust
-lag, the realistic plant's structure) fitted by Eq. (17) to the training takes, with Table II's
-masses and linear terms held (``docs/design/sysid.md``).
+``quad_drag``. The realistic plant's values are identified with the masses, the linear
+damping and the thrust calibration as a whole on the lab's takes
+(:mod:`.identified`, ``data/realistic_plant.json``, ``docs/design/sysid.md``).
 """
 
 from __future__ import annotations
 
-import functools
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
-from importlib import resources
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -34,11 +29,10 @@ from ..validation import (
     reject_unknown,
 )
 
-__all__ = ["QuadraticDrag", "load_realistic_drag", "realistic_drag_path"]
+__all__ = ["QuadraticDrag", "load_realistic_drag"]
 
 _FIELDS = ("X_uu", "N_rr")
 _UNITS = {"X_uu": "kg/m", "N_rr": "kg m^2"}
-_DATA_FILE = "realistic_drag.json"
 
 
 def _horner(coef: np.ndarray, l: np.ndarray) -> np.ndarray:
@@ -123,12 +117,9 @@ class QuadraticDrag:
         return f"QuadraticDrag(X_uu={self.X_uu.tolist()}, N_rr={self.N_rr.tolist()})"
 
 
-def realistic_drag_path() -> Path:
-    """The shipped, identified coefficients (``tools/identify_drag.py`` writes them)."""
-    return Path(str(resources.files(__package__).joinpath("data", _DATA_FILE)))
-
-
-@functools.lru_cache(maxsize=1)
 def load_realistic_drag() -> QuadraticDrag:
-    """:class:`QuadraticDrag` identified on the lab's logs (the realistic plant's default)."""
-    return QuadraticDrag.from_json(realistic_drag_path())
+    """The realistic plant's :class:`QuadraticDrag`: the identified plant's
+    (:func:`~.identified.load_identified_plant`)."""
+    from .identified import load_identified_plant  # identified imports this module
+
+    return load_identified_plant().drag

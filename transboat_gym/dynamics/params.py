@@ -307,13 +307,22 @@ class TransBoatParams:
 PAPER_PARAMS = TransBoatParams(**{k: np.array(v) for k, v in _TABLE_II.items()})
 
 
+#: ``params="identified"``: the boat identified on the lab's takes (``dynamics.identified``).
+IDENTIFIED = "identified"
+
+
 def load_params(
     spec: TransBoatParams | str | os.PathLike[str] | Mapping[str, Any] | None,
 ) -> TransBoatParams:
-    """Resolve a user's ``params=`` argument: ``None`` or ``"paper"`` (Table II), an object,
-    a mapping, or the path of a JSON file."""
+    """Resolve a user's ``params=`` argument: ``None`` or ``"paper"`` (Table II),
+    ``"identified"`` (the realistic plant's identified boat), an object, a mapping, or the path
+    of a JSON file."""
     if spec is None or (isinstance(spec, str) and spec == "paper"):
         return PAPER_PARAMS
+    if isinstance(spec, str) and spec == IDENTIFIED:
+        from .identified import load_identified_plant  # identified imports this module
+
+        return load_identified_plant().params
     if isinstance(spec, TransBoatParams):
         return spec
     if isinstance(spec, Mapping):
@@ -321,6 +330,6 @@ def load_params(
     if isinstance(spec, (str, os.PathLike)):
         return TransBoatParams.from_json(spec)
     raise ValueError(
-        "params must be None, 'paper', a TransBoatParams, a dict or a JSON path, "
+        "params must be None, 'paper', 'identified', a TransBoatParams, a dict or a JSON path, "
         f"got {type(spec).__name__}"
     )

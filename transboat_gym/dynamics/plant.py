@@ -46,11 +46,12 @@ from ..validation import as_float_array, check_dt, check_finite, check_last_axis
 from .api import load_kernels, step, step_plant
 from .attitude import AttitudeParams, attitude_step, thrust_heel
 from .current import Current, current_velocity
-from .drag import QuadraticDrag, load_realistic_drag
+from .drag import QuadraticDrag
 from .hull import HULL, Hull
+from .identified import load_identified_plant
 from .params import PAPER_PARAMS, TransBoatParams
 from .sensors import MocapSensor, SensorState, sensor_measure, sensor_reset
-from .thrusters import ThrusterDynamics
+from .thrusters import ThrusterDynamics, first_order_lag
 from .water import GRAVITY
 from .wave_loads import depth_factors, mean_drift, oscillating_loads, ursell_reflection
 from .waves import POOL_TURBULENT, JonswapSea, RegularWave, WaveField, realise
@@ -118,16 +119,22 @@ class PlantConfig:
     def realistic(cls, **changes: Any) -> PlantConfig:
         """Every effect on, with the documented defaults; ``changes`` override fields.
 
-        Quadratic drag identified on the lab's logs, the paper's pool waves
-        (:data:`~.waves.POOL_TURBULENT`), roll and pitch, thruster limits and lag, an
-        OptiTrack-like sensor, 5 sub-steps; no current (the pool has none).
+        The boat identified on the lab's takes (:func:`~.identified.load_identified_plant`:
+        masses, linear and quadratic damping over ``l``, the in-water thrust calibration and
+        the thrust lag), the paper's pool waves (:data:`~.waves.POOL_TURBULENT`), roll and
+        pitch, thruster limits, an OptiTrack-like sensor, 5 sub-steps; no current (the pool
+        has none).
         """
         reject_unknown(changes, [f.name for f in dataclasses.fields(cls)], "plant config field")
+        boat = load_identified_plant()
         base = cls(
-            drag=load_realistic_drag(),
+            params=boat.params,
+            drag=boat.drag,
             sea=POOL_TURBULENT,
             attitude=AttitudeParams(),
-            thrusters=ThrusterDynamics(),
+            thrusters=ThrusterDynamics(
+                time_constant_s=boat.thrust_time_constant_s, calibration=boat.calibration
+            ),
             sensor=MocapSensor(),
             substeps=5,
         )
@@ -275,6 +282,10 @@ def plant_step(
         return new._replace(sensor=sensor), meas
 
     h = dt / config.substeps
+    thr = config.thrusters
+    if thr is not None and thr.calibration is not None:
+        # the calibrated target is within the limits, so the kernel's clip leaves it alone
+        f_cmd = thr.target(f_cmd)
     out = _fast_substeps(config, state, f_cmd, l, h, tau_ext) if fast else None
     if out is not None:
         new = state._replace(q=out[0], time=state.time + dt, thrust=out[1], attitude=out[2])
@@ -285,10 +296,12 @@ def plant_step(
     drift = None if state.waves is None else mean_drift(state.waves, q, l, hull, p)
     for i in range(config.substeps):
         t_mid = state.time + (i + 0.5) * h
-        if config.thrusters is None:
+        if thr is None:
             f_apply = thrust = f_cmd
+        elif thr.calibration is not None:  # f_cmd is the target already
+            thrust, f_apply = first_order_lag(thrust, f_cmd, h, thr.time_constant_s)
         else:
-            thrust, f_apply = config.thrusters.step(thrust, f_cmd, h)
+            thrust, f_apply = thr.step(thrust, f_cmd, h)
         tau, heel = tau_ext, np.zeros((n, 2))
         if state.waves is not None:
             tau, heel = oscillating_loads(state.waves, t_mid, q, l, hull, p)

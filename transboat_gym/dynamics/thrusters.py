@@ -26,6 +26,7 @@ from .propulsion import N_THRUSTERS, PropulsionMap
 
 __all__ = [
     "DEFAULT_THRUST_TIME_CONSTANT_S",
+    "ThrustCalibration",
     "ThrusterDynamics",
     "ThrusterLimits",
     "first_order_lag",
@@ -115,6 +116,79 @@ class ThrusterLimits:
         return ((arr >= self.f_min_N) & (arr <= self.f_max_N)).all(axis=-1)
 
 
+@dataclass(frozen=True, eq=False)
+class ThrustCalibration:
+    """The in-water thrust of each thruster as a correction of its dynamometer force.
+
+    A static dynamometer and a thruster pushing a moving hull differ (inflow, the hull's
+    wake, the ESC's start-up near neutral), most near neutral, where the dynamometer table has
+    its deadband. With ``f`` a thruster's dynamometer force (what the env's action and the
+    propulsion table mean) and ``F = f_max_N`` (``f > 0``) or ``-f_min_N`` (``f < 0``) its
+    plateau, the force in the water is
+
+        g(f) = f (1 + k (1 - |f| / F)),      k = gains[i, 0] (f > 0) or gains[i, 1] (f < 0)
+
+    exactly ``f`` at the plateau (the anchor: the force scale cannot be identified from motion,
+    see ``docs/design/sysid.md``), ``(1 + k) f`` near neutral, continuous and strictly
+    increasing on ``[f_min_N, f_max_N]`` for ``-1 < k < 1`` (``g'(f) >= 1 - |k|``). Beyond the
+    plateau (unclipped forces) the correction is 0.
+
+    Attributes:
+        gains: ``(..., 4, 2)`` ``k`` per thruster ``[forward, reverse]``; leading axes give
+            gains per boat. Zero everywhere is the dynamometer map.
+        limits: the plateaus ``F`` (default the propulsion table's).
+    """
+
+    gains: Any
+    limits: ThrusterLimits = field(default_factory=ThrusterLimits.default)
+
+    def __post_init__(self) -> None:
+        k = as_float_array(self.gains, "gains")
+        if k.ndim < 2 or k.shape[-2:] != (N_THRUSTERS, 2):
+            raise ValueError(
+                f"gains must have shape (..., 4, 2): [forward, reverse] per thruster, got {k.shape}"
+            )
+        check_finite(k, "gains")
+        if (np.abs(k) >= 1.0).any():
+            raise ValueError(
+                f"every gain must lie in (-1, 1) for the map to stay increasing, got "
+                f"{k[np.abs(k) >= 1.0].tolist()}"
+            )
+        if not isinstance(self.limits, ThrusterLimits):
+            raise ValueError(f"limits must be a ThrusterLimits, got {type(self.limits).__name__}")
+        object.__setattr__(self, "gains", _frozen(k))
+
+    @classmethod
+    def identity(cls) -> ThrustCalibration:
+        """The dynamometer map unchanged (all gains 0)."""
+        return cls(gains=np.zeros((N_THRUSTERS, 2)))
+
+    @property
+    def is_identity(self) -> bool:
+        return not np.any(self.gains)
+
+    def apply(self, f: Any) -> np.ndarray:
+        """In-water forces ``(..., 4)`` [N] of dynamometer forces ``f (..., 4)`` [N]."""
+        arr = as_float_array(f, "f")
+        check_last_axis(arr, N_THRUSTERS, "f", _F_LAYOUT)
+        pos = arr > 0.0
+        k = np.where(pos, self.gains[..., 0], self.gains[..., 1])
+        ref = np.where(pos, self.limits.f_max_N, -self.limits.f_min_N)
+        taper = np.clip(1.0 - np.abs(arr) / ref, 0.0, 1.0)
+        return arr * (1.0 + k * taper)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"gains": self.gains.tolist()}
+
+    @classmethod
+    def from_dict(cls, data: Any) -> ThrustCalibration:
+        if not isinstance(data, dict) or set(data) != {"gains"}:
+            raise ValueError(
+                f"a thrust calibration is {{'gains': [[k+, k-] x 4]}}, got {data!r:.200}"
+            )
+        return cls(gains=np.asarray(data["gains"], dtype=np.float64))
+
+
 def first_order_lag(
     f_actual: Any, f_command: Any, dt: float, time_constant_s: Any
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -163,10 +237,13 @@ class ThrusterDynamics:
             (default :data:`DEFAULT_THRUST_TIME_CONSTANT_S`; 0 disables the lag).
         limits: the bounds applied to the command, or ``None`` for none. The default is the
             propulsion table's plateaus (:meth:`ThrusterLimits.default`).
+        calibration: the in-water thrust of a (clipped) command (:class:`ThrustCalibration`),
+            or ``None``: the command's force is the force in the water.
     """
 
     time_constant_s: Any = DEFAULT_THRUST_TIME_CONSTANT_S
     limits: ThrusterLimits | None = field(default_factory=ThrusterLimits.default)
+    calibration: ThrustCalibration | None = None
 
     def __post_init__(self) -> None:
         tau = as_float_array(self.time_constant_s, "time_constant_s")
@@ -182,13 +259,24 @@ class ThrusterDynamics:
             raise ValueError(
                 f"limits must be a ThrusterLimits or None, got {type(self.limits).__name__}"
             )
+        if self.calibration is not None and not isinstance(self.calibration, ThrustCalibration):
+            raise ValueError(
+                "calibration must be a ThrustCalibration or None, got "
+                f"{type(self.calibration).__name__}"
+            )
+
+    def target(self, f_command: Any) -> np.ndarray:
+        """The force ``(..., 4)`` [N] the thrusters tend to under ``f_command``: clipped to the
+        limits, then through the calibration."""
+        fc = _force_array(f_command, "f_command")
+        fc = fc if self.limits is None else self.limits.clip(fc)
+        return fc if self.calibration is None else self.calibration.apply(fc)
 
     def step(self, f_actual: Any, f_command: Any, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """``(f_new, f_mean)`` after ``dt`` [s] from ``f_actual`` toward the (clipped) command.
 
         Both ``(..., 4)`` [N]. ``f_mean`` is the exact average force over the step: feed it to a
         zero-order-hold integrator for the step, then carry ``f_new`` to the next one. The
-        actual force is not clipped: it stays between its start value and the clipped command.
+        actual force is not clipped: it stays between its start value and :meth:`target`.
         """
-        fc = f_command if self.limits is None else self.limits.clip(f_command)
-        return first_order_lag(f_actual, fc, dt, self.time_constant_s)
+        return first_order_lag(f_actual, self.target(f_command), dt, self.time_constant_s)

@@ -31,8 +31,11 @@ from ..dynamics import kernels, mechanism, propulsion
 from ..dynamics import plant as plant_mod
 from ..dynamics import waves as waves_mod
 from ..dynamics.attitude import AttitudeParams
-from ..dynamics.params import HYDRO_NAMES, TransBoatParams, check_scale, load_params
+from ..dynamics.drag import QuadraticDrag
+from ..dynamics.identified import IdentifiedBoat, load_identified_plant
+from ..dynamics.params import HYDRO_NAMES, IDENTIFIED, TransBoatParams, check_scale, load_params
 from ..dynamics.stability import check_stable_dt
+from ..dynamics.thrusters import ThrustCalibration
 from ..render.scene import BoatView
 from ..validation import check_dt, check_positive
 from .actions import check_action_batch, decode_actions, non_finite_error, tick
@@ -82,7 +85,7 @@ class BoatBatch:
         fidelity: Any = "paper",
         dt: float = 0.1,
         params: Any = None,
-        randomize: float = 0.0,
+        randomize: Any = 0.0,
         extra_actions: tuple[str, ...] = (),
         attitude: bool = False,
         servo_rate_m_s: float = mechanism.DEFAULT_EXPANSION_RATE_M_S,
@@ -92,12 +95,24 @@ class BoatBatch:
         self.fidelity = parse_fidelity(fidelity)
         self.sea = parse_sea_state(sea_state)
         self.dt = check_dt(dt)
-        self.params: TransBoatParams = load_params(params)
+        self.params: TransBoatParams = load_params(resolve_params(params, self.fidelity))
         if self.params.batch_shape:
             raise ValueError(
                 "params must be one boat's parameters; use randomize= for per-env variation"
             )
+        #: per-episode boats drawn from the identified plant's bootstrap (randomize="identified")
+        self.draws: tuple[IdentifiedBoat, ...] = ()
+        if isinstance(randomize, str) and randomize == IDENTIFIED:
+            if self.fidelity is not Fidelity.REALISTIC:
+                raise ValueError(
+                    "randomize='identified' draws the realistic plant's identified boats; it "
+                    f"needs fidelity='realistic', got fidelity={self.fidelity.value!r}"
+                )
+            self.draws = load_identified_plant().bootstrap
+            randomize = 0.0
         self.randomize = check_scale(randomize, "randomize")
+        #: whether every boat carries its own coefficients (randomised or drawn)
+        self.per_boat = self.randomize > 0 or bool(self.draws)
         self.action_names = (
             ("f1", "f2", "f3", "f4")
             + (("expansion",) if self.form.free else ())
@@ -109,7 +124,9 @@ class BoatBatch:
         self.f_neg = np.ascontiguousarray(-pmap.f_min_N, dtype=np.float64)
 
         coef, self.L0 = kernels.coefficients(self.params)
-        self.coef = np.repeat(coef, self.n, axis=0) if self.randomize > 0 else coef
+        self.coef = np.repeat(coef, self.n, axis=0) if self.per_boat else coef
+        self.drag_coef = np.zeros((self.n, 2, 3))  # per boat [X_uu, N_rr] polynomials (draws)
+        self.gains = np.zeros((self.n, 4, 2))  # per boat thrust calibration gains (draws)
         n = self.n
         self.q = np.zeros((6, n))  # true state, SoA
         self.meas = self.q  # what the agent sees: the true state unless a sensor is on
@@ -141,17 +158,32 @@ class BoatBatch:
         self.backend: BatchBackend
         self.use_backend(KernelBackend() if self.plant is None else PlantBackend(self.plant))
 
+    def boat_drag(self) -> QuadraticDrag | None:
+        """The plant's drag, per boat where drawn (``randomize="identified"``)."""
+        if self.plant is None or not self.draws:
+            return None if self.plant is None else self.plant.drag
+        return QuadraticDrag(X_uu=self.drag_coef[:, 0], N_rr=self.drag_coef[:, 1])
+
+    def boat_calibration(self) -> ThrustCalibration | None:
+        """The thrust calibration, per boat where drawn."""
+        thr = None if self.plant is None else self.plant.thrusters
+        if thr is None or not self.draws:
+            return None if thr is None else thr.calibration
+        return ThrustCalibration(gains=self.gains.copy())
+
     def _check_stable(self) -> None:
         """``dt`` (the plant's sub-step) against the RK4 stability limit of the parameters, over
         the randomisation's range and, with quadratic drag, at full-thrust speed: a
         ``ValueError`` naming the limit (``dynamics.stability``)."""
         plant = self.plant
-        check_stable_dt(
-            self.dt, self.params, name="dt", scale=self.randomize,
-            substeps=1 if plant is None else plant.substeps,
-            drag=None if plant is None else plant.drag,
-            force_max_n=float(max(self.f_pos.sum(), self.f_neg.sum())),
-        )  # fmt: skip
+        boats = [(self.params, None if plant is None else plant.drag)]
+        boats += [(b.params, b.drag) for b in self.draws]
+        for params, drag in boats:
+            check_stable_dt(
+                self.dt, params, name="dt", scale=self.randomize,
+                substeps=1 if plant is None else plant.substeps, drag=drag,
+                force_max_n=float(max(self.f_pos.sum(), self.f_neg.sum())),
+            )  # fmt: skip
 
     def use_backend(self, backend: BatchBackend) -> None:
         """Advance the boats with ``backend`` from now on (the simulated one of the options is
@@ -179,7 +211,7 @@ class BoatBatch:
     # ------------------------------------------------------------------ parameters
     def boat_params(self) -> TransBoatParams:
         """The (per-boat, if randomised) parameters as a ``TransBoatParams``."""
-        if self.randomize == 0:
+        if not self.per_boat:
             return self.params
         return self.params.replace(**{k: self.coef[:, j, :] for j, k in enumerate(HYDRO_NAMES)})
 
@@ -193,15 +225,21 @@ class BoatBatch:
     ) -> None:
         """Put boats ``idx`` at ``q0 (len(idx), 6)`` at rest, drawing from their generators.
 
-        Draw order per boat: parameter factors (with ``randomize``), then the backend's (its
-        wave realisation).
+        Draw order per boat: parameter factors (with ``randomize``) or the index of the
+        identified boat (``randomize="identified"``), then the backend's (its wave
+        realisation).
         """
         if l0 is None:
             l0 = np.full(len(idx), self.form.l_m)
         for j, (i, rng) in enumerate(zip(idx, rngs, strict=True)):
             self.q[:, i] = q0[j]
             self.l[i] = l0[j]
-            if self.randomize > 0:
+            if self.draws:
+                drawn = self.draws[int(rng.integers(len(self.draws)))]
+                self.coef[i] = kernels.coefficients(drawn.params)[0][0]
+                self.drag_coef[i] = [_padded(drawn.drag.X_uu, 3), _padded(drawn.drag.N_rr, 3)]
+                self.gains[i] = drawn.calibration.gains
+            elif self.randomize > 0:
                 boat = self.params.randomize(rng, 1, self.randomize)
                 self.coef[i] = kernels.coefficients(boat)[0][0]
         self.l_cmd[idx] = self.l[idx]
@@ -319,3 +357,17 @@ class BoatBatch:
             "roll_rad": self.attitude[:, 0].copy(),
             "pitch_rad": self.attitude[:, 1].copy(),
         }
+
+
+def _padded(coef: np.ndarray, n: int) -> np.ndarray:
+    """Polynomial coefficients (highest order first) with leading zeros to length ``n``."""
+    c = np.asarray(coef, dtype=np.float64)
+    return np.concatenate([np.zeros(n - len(c)), c]) if len(c) < n else c[-n:]
+
+
+def resolve_params(params: Any, fidelity: Fidelity) -> Any:
+    """A ``params=`` option with its default filled in: the identified boat's parameters for
+    the realistic fidelity (``"identified"``), Table II otherwise."""
+    if params is None:
+        return IDENTIFIED if fidelity is Fidelity.REALISTIC else "paper"
+    return params

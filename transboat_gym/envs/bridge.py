@@ -30,8 +30,8 @@ from ..tasks.docking import DockingParams
 from ..tasks.references import POOL_HALF_SIZE_M
 from .actions import check_action_batch
 from .base import CoreEnv, CoreVectorEnv
-from .boats import BoatBatch
-from .options import parse_instance
+from .boats import BoatBatch, resolve_params
+from .options import parse_fidelity, parse_instance
 from .physics import diverged
 from .spec import BoatSpec, ObsMode, describe
 
@@ -68,7 +68,9 @@ class BridgeCore(BoatBatch):
         **boat_options: Any,
     ) -> None:
         super().__init__(
-            num_envs, extra_actions=("magnet",), params=at_least_quadratic(load_params(params)),
+            num_envs, extra_actions=("magnet",),
+            params=at_least_quadratic(load_params(resolve_params(
+                params, parse_fidelity(boat_options.get("fidelity", "paper"))))),
             **boat_options,
         )  # fmt: skip
         design = parse_instance(design, BridgeDesign, "design")
@@ -166,7 +168,7 @@ class BridgeCore(BoatBatch):
             drawn[j, :3] = start + rng.uniform(-1.0, 1.0, 3) * scale
         self.reset_boats(idx, rngs, drawn if q0 is None else q0, l0)
         idx = np.asarray(idx, dtype=np.int64)
-        if self.randomize > 0:  # reset_boats drew new coefficients into coef[idx]
+        if self.per_boat:  # reset_boats drew new coefficients into coef[idx]
             self._coef_base[idx] = self.coef[idx]
         task.bridge_reset(
             idx, self.q, self.l, self.attitude, self.qb, self.state, self.placed,

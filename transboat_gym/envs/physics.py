@@ -17,6 +17,7 @@ batch's state. ``docs/design/backends.md`` gives the order of a step.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -230,7 +231,16 @@ class PlantBackend:
             buf[idx] = q[idx, None, :]
             last[idx] = q[idx]
             self._sensor_state = s._replace(buffer=buf, last=last)
-        if boats.randomize > 0:
+        if boats.draws:
+            thr = cfg.thrusters
+            self.config = cfg.replace(
+                params=boats.boat_params(),
+                drag=boats.boat_drag(),
+                thrusters=None if thr is None else dataclasses.replace(
+                    thr, calibration=boats.boat_calibration()
+                ),
+            )  # fmt: skip
+        elif boats.randomize > 0:
             self.config = cfg.replace(params=boats.boat_params())
 
     def step(

@@ -144,11 +144,18 @@ def unflip_heading(psi: np.ndarray) -> np.ndarray:
     """The heading with Motive's flips undone: a change of more than 0.5 rad between two
     frames (impossible at 120 Hz for a boat turning at most ~2.5 rad/s) is a flip of the
     rigid-body solution by a multiple of 90 deg, subtracted from that frame on (and added
-    back when it flips back). The first frame is taken as right. Returns an unwrapped copy."""
+    back when it flips back). The orientation most frames agree on (modulo 360 deg) is taken
+    as right: two of the lab's takes start with a few frames flipped by 90 resp. 180 deg and
+    stay in the other solution afterwards, which taking the first frame as right turned whole
+    takes sideways (Extension_40 circles 017 and 019). Returns an unwrapped copy."""
     d = np.diff(psi)
     d = (d + np.pi) % (2.0 * np.pi) - np.pi
-    flips = np.where(np.abs(d) > _FLIP_RAD, np.round(d / (0.5 * np.pi)) * 0.5 * np.pi, 0.0)
-    return psi[0] + np.concatenate([[0.0], np.cumsum(d - flips)])
+    quarter = 0.5 * np.pi
+    steps = np.where(np.abs(d) > _FLIP_RAD, np.round(d / quarter), 0.0)
+    # quarter turns each frame is flipped by, relative to the first frame
+    state = np.concatenate([[0], np.cumsum(steps).astype(np.int64)]) % 4
+    offset = int(np.argmax(np.bincount(state, minlength=4)))
+    return psi[0] + offset * quarter + np.concatenate([[0.0], np.cumsum(d - steps * quarter)])
 
 
 def tracked_frames(

@@ -16,7 +16,7 @@ from ..dynamics.params import HYDRO_NAMES, PAPER_PARAMS, TransBoatParams
 from ..files import atomic_write
 from .models import DRAG_NAMES
 
-__all__ = ["plot_identification"]
+__all__ = ["plot_identification", "plot_overlays"]
 
 
 def _pyplot() -> Any:
@@ -103,3 +103,51 @@ def plot_identification(
     _save(fig, paths[-1])
     plt.close(fig)
     return paths
+
+
+def plot_overlays(
+    logs_by_l: Mapping[float, Mapping[str, Any]],
+    states: Mapping[str, Mapping[str, np.ndarray]],
+    out_dir: str | os.PathLike[str],
+    name: str = "sysid_overlays",
+    per_page: int = 8,
+) -> list[Path]:
+    """Per-take overlays of the real and the simulated ``u, v, r`` of (held-out) takes.
+
+    ``states``: ``"<l>/<take>"`` -> the simulated ``t, u, v, r`` (``validate_whole(...,
+    return_states=True)["states"]``). One row per take, ``per_page`` rows per figure,
+    ``<name>_<page>.png``. Returns the files written.
+    """
+    plt = _pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    keys = [f"{l:g}/{n}" for l, logs in sorted(logs_by_l.items()) for n in sorted(logs)]
+    keys = [k for k in keys if k in states]
+    written = []
+    labels = (("u", "surge u [m/s]"), ("v", "sway v [m/s]"), ("r", "yaw rate r [rad/s]"))
+    for page, start in enumerate(range(0, len(keys), per_page)):
+        chunk = keys[start : start + per_page]
+        fig, axes = plt.subplots(len(chunk), 3, figsize=(13, 2.0 * len(chunk) + 0.8),
+                                 squeeze=False)  # fmt: skip
+        for row, key in zip(axes, chunk, strict=True):
+            l_text, take = key.split("/", 1)
+            log, sim = logs_by_l[float(l_text)][take], states[key]
+            t = np.asarray(log["t"]) - float(log["t"][0])
+            for ax, (c, label) in zip(row, labels, strict=True):
+                ax.plot(t, log[c], lw=0.8, label="real (OptiTrack)")
+                ax.plot(sim["t"], sim[c], lw=1.2, label="simulated")
+                ax.set_ylabel(label, fontsize=7)
+                ax.tick_params(labelsize=7)
+            short = "/".join(take.split("/")[1:4])
+            row[0].set_title(f"l = {l_text} m, {short}", fontsize=7, loc="left")
+        for ax in axes[-1]:
+            ax.set_xlabel("time since the take's start [s]", fontsize=7)
+        axes[0, 0].legend(fontsize=7)
+        fig.suptitle("Held-out takes: real and simulated body velocities, open loop from the "
+                     "logged start with the logged commands", fontsize=9)  # fmt: skip
+        fig.tight_layout()
+        path = out / f"{name}_{page + 1:02d}.png"
+        _save(fig, path)
+        plt.close(fig)
+        written.append(path)
+    return written

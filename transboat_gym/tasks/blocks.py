@@ -16,7 +16,6 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..dynamics.drag import load_realistic_drag
 from ..dynamics.hull import HULL
 from ..dynamics.mechanism import boat_length
 from ..dynamics.params import HYDRO_NAMES, PAPER_PARAMS, TransBoatParams
@@ -32,6 +31,13 @@ __all__ = [
 ]
 
 
+#: The contracted boat's quadratic surge drag [kg/m] the blocks' drag coefficient is scaled
+#: from: the value of the drag identified with Table II's masses held (before issue 16; the
+#: identified plant now puts most of the boat's damping into the linear term). A constant, so
+#: that the blocks, a task parameter, do not change with the boat's model.
+_BOAT_X_UU_0 = 88.7249
+
+
 def _boat_reference() -> tuple[float, float]:
     """The contracted boat's linear damping per wetted area [kg/(s m^2)] (Table II's ``X_u``
     over the wetted area of ``hull.HULL`` at its draft) and the drag coefficient its identified
@@ -44,7 +50,7 @@ def _boat_reference() -> tuple[float, float]:
     )
     wetted = area + perimeter * draft
     xu = float(PAPER_PARAMS.hydro(0.0).Xu)
-    x_uu = float(load_realistic_drag().at(0.0)[0])
+    x_uu = _BOAT_X_UU_0
     frontal = float(boat_length(0.0)) * draft
     return xu / wetted, 2.0 * x_uu / (h.water_density_kg_m3 * frontal)
 
