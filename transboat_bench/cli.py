@@ -35,6 +35,7 @@ from . import (
     suite_file,
     suites,
     summary,
+    table_i,
     tasks,
 )
 from .records import is_failed
@@ -158,7 +159,9 @@ def _run(
         st.close()
     records = [st.records[s.id] for s in specs if s.id in st.records]
     failed = [r for r in records if is_failed(r)]
-    result = summary.build_summary(suite, records)
+    # the boat's own figures, no episode's: measured on every run of the paper's experiments
+    paper_tasks = any(tasks.get(t.kind).paper_experiment for t in suite.tasks)
+    result = summary.build_summary(suite, records, table_i.table_i() if paper_tasks else None)
     records = [r for r in records if not is_failed(r)]
     schema.validate_summary(result)
     wall = time.perf_counter() - t0

@@ -13,6 +13,11 @@ The paper (Zhang et al., Sections IV-B and V-C) reports, with the NMPC:
   contracted one, with more effort (here: ratios of the rows' mean MAE and effort, over forms or
   trajectories as the paper pools them).
 
+Its Table I gives the boat's max speed, 0.6 / 0.4 m/s, and max steering speed, 139.80 / 60.16
+deg/s (contracted / expanded); :mod:`.table_i` measures them through the env for each fidelity
+(open loop, calm water, no episode of the suite), and :func:`compare` puts them beside the
+paper's when it is given them.
+
 Rows the suite does not hold give ``sim: null`` and a note.
 """
 
@@ -37,6 +42,8 @@ _REDUCTION = {("roll", "calm"): 24.2, ("roll", "turbulent"): 32.6,
 # trajectory -> the controller the paper found more accurate
 _TRACKING_WINNER = {"circle": "pid", "square": "nmpc", "hourglass": "nmpc"}
 _MISSING = "not in this suite"
+#: Table I: form -> (max speed [m/s], max steering speed [deg/s])
+_TABLE_I = {"contracted": (0.6, 139.80), "expanded": (0.4, 60.16)}
 
 
 class _Index:
@@ -93,8 +100,52 @@ def _mean(values: list[float | None]) -> float | None:
     return sum(have) / len(have) if have else None
 
 
-def compare(suite: Suite, rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """The ``paper`` object of ``summary.json``."""
+def _settled(steady: bool, time_s: float) -> str:
+    if steady:
+        return f"steady after {time_s:.3g} s"
+    return f"not steady after {time_s:.3g} s (the last value)"
+
+
+def _table_i_entries(measured: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Table I's rows of the comparison, from :func:`.table_i.table_i`'s measurements (those of
+    a form Table I has), in their order: max speed, then max steering speed, per measurement."""
+    entries = []
+    for m in measured:
+        if m["form"] not in _TABLE_I:
+            continue
+        speed, steering = _TABLE_I[m["form"]]
+        where = f"{m['form']}, fidelity {m['fidelity']}"
+        d90 = m["distance_to_90_m"]
+        reach = "" if d90 is None else f"; 90 % after {d90:.3g} m, {m['time_to_90_s']:.3g} s"
+        entries.append(
+            _num(
+                f"Table I max speed, {where}",
+                "m/s",
+                speed,
+                m["max_speed_mps"],
+                "full forward thrust from rest, straight, calm water: "
+                + _settled(m["speed_steady"], m["speed_time_s"])
+                + reach,
+            )
+        )
+        entries.append(
+            _num(
+                f"Table I max steering speed, {where}",
+                "deg/s",
+                steering,
+                m["max_yaw_rate_deg_s"],
+                "largest pure yaw moment from rest, calm water: |r| "
+                + _settled(m["yaw_steady"], m["yaw_time_s"]),
+            )
+        )
+    return entries
+
+
+def compare(
+    suite: Suite, rows: list[dict[str, Any]], table_i: list[dict[str, Any]] | None = None
+) -> dict[str, Any]:
+    """The ``paper`` object of ``summary.json``; with ``table_i`` (the measurements of
+    :func:`.table_i.table_i`) its entries end with Table I's rows."""
     ix = _Index(suite, rows)
     p = PAPER_POLICY
     entries = []
@@ -176,4 +227,6 @@ def compare(suite: Suite, rows: list[dict[str, Any]]) -> dict[str, Any]:
                     "mean over the suite's trajectories, calm water",
                 )
             )
+    if table_i is not None:
+        entries += _table_i_entries(table_i)
     return {"source": PAPER_SOURCE, "policy": p, "entries": entries}

@@ -8,7 +8,9 @@ The format stays ``transboat-bench/summary/1``: a fleet task's rows add the opti
 (fleet size) and ``layout`` (``bridge | platform``), which with ``task, policy, form, sea`` key
 the row, and a suite with fleet rows adds the optional top-level ``fleet`` object (the scaling
 against one boat and the target). Rows without them, and summaries without fleet rows, are as
-before.
+before. A run of a suite with the paper's experiments adds the optional top-level ``table_i``
+array (the boat's Table I figures per fidelity and form, :mod:`.table_i`) and their entries at
+the end of ``paper.entries``.
 """
 
 from __future__ import annotations
@@ -105,6 +107,34 @@ _TARGET = {
     },
     "additionalProperties": False,
 }  # fmt: skip
+_FORCES = {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4}
+_TABLE_I_RUN = {
+    "type": "object",
+    "required": ["fidelity", "form", "expansion_m", "max_speed_mps", "speed_steady",
+                 "speed_time_s", "time_to_90_s", "distance_to_90_m", "pool_run_m",
+                 "max_yaw_rate_deg_s", "yaw_steady", "yaw_time_s", "yaw_time_to_90_s",
+                 "surge_action", "yaw_action", "surge_thrust_n", "yaw_thrust_n"],
+    "properties": {
+        "fidelity": {"type": "string"},
+        "form": {"type": ["string", "number"]},
+        "expansion_m": {"type": "number"},
+        "max_speed_mps": {"type": "number"},
+        "speed_steady": {"type": "boolean"},
+        "speed_time_s": {"type": "number"},
+        "time_to_90_s": {"type": _NUM},
+        "distance_to_90_m": {"type": _NUM},
+        "pool_run_m": {"type": "number"},
+        "max_yaw_rate_deg_s": {"type": "number"},
+        "yaw_steady": {"type": "boolean"},
+        "yaw_time_s": {"type": "number"},
+        "yaw_time_to_90_s": {"type": _NUM},
+        "surge_action": _FORCES,
+        "yaw_action": _FORCES,
+        "surge_thrust_n": _FORCES,
+        "yaw_thrust_n": _FORCES,
+    },
+    "additionalProperties": False,
+}  # fmt: skip
 SUMMARY_SCHEMA: dict[str, Any] = {
     "type": "object",
     "required": ["format", "suite", "config", "rows", "paper"],
@@ -133,6 +163,7 @@ SUMMARY_SCHEMA: dict[str, Any] = {
             },
             "additionalProperties": False,
         },
+        "table_i": {"type": "array", "items": _TABLE_I_RUN},
     },
     "additionalProperties": False,
 }

@@ -52,9 +52,15 @@ def build_rows(suite: Suite, records: Iterable[dict[str, Any]]) -> list[dict[str
     return rows
 
 
-def build_summary(suite: Suite, records: Iterable[dict[str, Any]]) -> dict[str, Any]:
+def build_summary(
+    suite: Suite,
+    records: Iterable[dict[str, Any]],
+    table_i: list[dict[str, Any]] | None = None,
+) -> dict[str, Any]:
     """The summary of ``records``; a failed episode's (:func:`.records.failed`) is left out of
-    the rows and named in the notes."""
+    the rows and named in the notes. ``table_i``, the boat's Table I figures measured for this
+    run (:func:`.table_i.table_i`), adds the ``table_i`` object and its rows of the paper
+    comparison; without it both are as before."""
     records = list(records)
     failed = [r for r in records if is_failed(r)]
     rows = build_rows(suite, [r for r in records if not is_failed(r)])
@@ -64,8 +70,10 @@ def build_summary(suite: Suite, records: Iterable[dict[str, Any]]) -> dict[str, 
         "config": config_hash(suite),
         "notes": [*suite.notes, *(f"left out of the rows: {r['error']}" for r in failed)],
         "rows": rows,
-        "paper": paper.compare(suite, rows),
+        "paper": paper.compare(suite, rows, table_i),
     }
+    if table_i is not None:
+        out["table_i"] = table_i
     # only a suite with such rows (fleet rows): the others' summaries are unchanged
     for task in tasks.TASKS.values():
         if task.summarize is None or task.summary_key is None:

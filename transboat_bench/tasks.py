@@ -77,6 +77,9 @@ class Task:
     #: the env's ``obs_mode`` each built-in policy reads where it is not the task observation
     #: (the tracking NMPC: ``"controller"``)
     obs_modes: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    #: one of the paper's single-boat experiments: a suite with a task of this kind gets the
+    #: paper comparison, with the boat's Table I figures measured once per run (:mod:`.table_i`)
+    paper_experiment: bool = True
 
 
 # ---------------------------------------------------------------------- one boat
@@ -200,6 +203,7 @@ _ALL = (
         describe=fleet.describe,
         summarize=fleet.scaling,
         summary_key="fleet",
+        paper_experiment=False,
     ),
 )
 #: task kind -> its record, in the order the suite files' messages list them

@@ -59,8 +59,16 @@ def test_the_quick_suite_runs_end_to_end_and_its_summary_validates(quick):
     e = entries["docking success, calm, contracted"]
     assert e["paper"] == 90.0 and e["difference"] == pytest.approx(e["sim"] - 90.0)
     assert entries["tracking circle: the more accurate controller"]["sim"] is None
+    for fidelity in ("paper", "realistic"):  # Table I, measured once for the run
+        e = entries[f"Table I max steering speed, expanded, fidelity {fidelity}"]
+        assert e["paper"] == 60.16 and e["sim"] > 0
+    assert [(m["fidelity"], m["form"]) for m in summary["table_i"]] == [
+        ("paper", "contracted"), ("paper", "expanded"),
+        ("realistic", "contracted"), ("realistic", "expanded"),
+    ]  # fmt: skip
     report = (quick / "report.md").read_text()
     assert "Against the paper" in report and "docking_box.png" in report
+    assert "| Table I max speed, contracted, fidelity realistic | 0.6 |" in report
     for png in ("tracking_tracking-square.png", "docking_box.png", "docking_attitude.png",
                 "bridge_timeline.png"):  # fmt: skip
         assert (quick / png).read_bytes()[:4] == b"\x89PNG"

@@ -87,6 +87,7 @@ def test_a_small_fleet_suite_runs_end_to_end_and_validates(small):
     assert "## Fleet: build time against one boat" in report and "fleet_scaling.png" in report
     assert "not evaluated" in report
     assert "Against the paper" not in report  # nothing of the paper's in a fleet suite
+    assert "table_i" not in result  # nor the boat's Table I figures
 
 
 def test_fleet_episodes_are_deterministic_and_resume(small, tmp_path):
