@@ -7,7 +7,7 @@ with the reset option ``q0``, under a constant action decoded by the env itself
 env's ``boat_spec.f_pos`` / ``f_neg`` state, whatever the fidelity):
 
 * **max speed**: thrusters 2 and 4 (surge) at ``+1``. Their plateaus differ (18.94 / 18.62 N in
-  the shipped table), which alone turns the boat (a 30 m circle contracted), so thrusters 1
+  the shipped table), which alone turns the boat (a circle of ~30 m radius contracted), so 1
   and 3 (sway, at the stern and the bow) trim the yaw moment with equal and opposite forces
   ``f3 = -f1 = (f2 - f4) / 2`` (0.16 N): no net sway force, no moment, a straight run. The boat
   starts at the pool's west wall heading east; the figure is the steady speed over ground
