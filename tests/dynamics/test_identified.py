@@ -196,3 +196,30 @@ def test_randomize_identified_draws_a_boat_per_episode_from_the_bootstrap():
 def test_randomize_identified_needs_the_realistic_fidelity():
     with pytest.raises(ValueError, match=r"randomize='identified' .* fidelity='realistic'"):
         gym.make("TransBoat/Tracking-v0", randomize="identified")
+
+
+@pytest.mark.slow
+@pytest.mark.labdata
+def test_shipped_plant_is_what_the_tool_regenerates(monkeypatch):
+    """``tools/identify_plant.py --check`` byte for byte; the held-out scores it records."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    from transboat_gym import labdata
+
+    if labdata.find_lab_data() is None:
+        pytest.skip(
+            "real TransBoat data not found: set TRANSBOAT_LAB_DATA or place "
+            "shared/data/transboat-lab beside the checkout"
+        )
+    tool_path = Path(__file__).resolve().parents[2] / "tools" / "identify_plant.py"
+    spec = importlib.util.spec_from_file_location("identify_plant", tool_path)
+    tool = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "identify_plant", tool)
+    spec.loader.exec_module(tool)
+    doc = tool.identify(log=lambda line: None)
+    assert json.dumps(doc, indent=2) + "\n" == identified_plant_path().read_text()
+    # on the 47 takes it was not fitted on (docs/design/sysid.md): 0.036 m/s, 0.041 rad/s
+    assert doc["_held_out_rms"]["n_takes"] == 47
+    assert doc["_held_out_rms"]["speed_m_s"] < 0.045 and doc["_held_out_rms"]["r_rad_s"] < 0.05
