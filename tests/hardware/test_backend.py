@@ -13,6 +13,7 @@ import transboat_gym  # noqa: F401  (registers the ids)
 from transboat_gym.backends import SimBackend, attach_backend, make_hardware_env
 from transboat_gym.backends.hardware import HardwareFault
 from transboat_gym.backends.hardware.log import read_events
+from transboat_gym.dynamics import PAPER_PARAMS
 from transboat_gym.sysid.logs import read_log
 
 from .conftest import need_hw_extra, wait_for
@@ -168,8 +169,8 @@ def test_bad_config_lists_valid_keys():
 def test_pid_tracks_the_square_through_the_twin(clock):
     """One lap of the 3 m square (80 s at 0.15 m/s) on the virtual clock (the default safety
     timeouts hold whatever the machine's load): the MAE over t in [10, 80] s within 20x the
-    pure simulation's and below 3 cm (the twin adds the Motive filter's lag and integer pulse
-    widths)."""
+    pure simulation's of the same (realistic) boat and below 3 cm (the twin adds the Motive
+    filter's lag and integer pulse widths)."""
     import baselines
 
     def run(env, steps=800):
@@ -183,10 +184,13 @@ def test_pid_tracks_the_square_through_the_twin(clock):
             errs.append(info["position_error_m"])
         return float(np.mean(errs[100:]))
 
-    sim = gym.make("TransBoat/Tracking-v0", trajectory="square")
+    # the twin's plant and the hardware env's spec are the identified boat by default: compare
+    # with the simulation of the same boat (calm water, its mocap noise)
+    sim = gym.make("TransBoat/Tracking-v0", trajectory="square", fidelity="realistic")
     q0 = sim.reset(seed=0)[1]["q"]
     sim_mae = run(sim)
     with DigitalTwin(q0=q0, clock=clock) as twin:
+        assert twin.plant.fidelity == "realistic"
         env = make_hardware_env(
             "TransBoat/Tracking-v0", twin.config(), trajectory="square", clock=clock
         )
@@ -196,3 +200,22 @@ def test_pid_tracks_the_square_through_the_twin(clock):
             env.close()
     print(f"PID square MAE: twin {1e3 * twin_mae:.2f} mm, sim {1e3 * sim_mae:.3f} mm")
     assert twin_mae < min(20 * sim_mae, 0.03), (twin_mae, sim_mae)
+
+
+def test_the_twin_and_the_hardware_spec_are_the_identified_boat_by_default(clock):
+    """The real boat's stand-in is the realistic plant's boat, and a controller reading the
+    hardware env's ``boat_spec`` predicts with the identified parameters (Table II by name)."""
+    from transboat_gym.dynamics.identified import load_identified_plant
+
+    ident = load_identified_plant().params.to_dict()
+    assert SimBackend(dt=0.1, fidelity="realistic").params.to_dict() == ident
+    assert SimBackend(dt=0.1).fidelity == "paper"
+    with DigitalTwin(clock=clock) as twin:
+        assert twin.plant.params.to_dict() == ident
+        for fidelity, expected in ((None, ident), ("paper", PAPER_PARAMS.to_dict())):
+            extra = {} if fidelity is None else {"fidelity": fidelity}
+            env = make_hardware_env("TransBoat/Tracking-v0", twin.config(), clock=clock, **extra)
+            try:
+                assert env.get_wrapper_attr("boat_spec").params.to_dict() == expected
+            finally:
+                env.close()

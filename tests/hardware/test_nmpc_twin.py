@@ -40,14 +40,16 @@ def test_nmpc_tracks_the_square_through_the_twin(clock):
     The MAE over t in [10, 80] s below 2 cm and within 150x the pure simulation's (the
     simulation's error is near the model's own floor, so the factor is large while the
     twin's error stays at the scale of the Motive filter's lag and the integer pulse
-    widths)."""
+    widths). On the paper model, twin and spec: the hardware path's own error (on the realistic
+    plant the NMPC, which does not model the thrust lag, is tens of mm off in simulation too:
+    docs/design/sysid.md)."""
     sim = gym.make("TransBoat/Tracking-v0", trajectory="square", obs_mode="controller")
     q0 = sim.reset(seed=0)[1]["q"]
     sim_mae = _mae(sim)
-    with DigitalTwin(q0=q0, clock=clock) as twin:
+    with DigitalTwin(q0=q0, clock=clock, fidelity="paper") as twin:
         env = make_hardware_env(
             "TransBoat/Tracking-v0", twin.config(), trajectory="square", obs_mode="controller",
-            clock=clock,
+            clock=clock, fidelity="paper",
         )  # fmt: skip
         try:
             twin_mae = _mae(env)

@@ -1,8 +1,9 @@
 """The simulated boat behind the single-boat backend interface: the envs' own boat, stepped by
 the envs' own code, with the boards' units in front of it.
 
-:class:`SimBackend` holds a one-boat ``envs.boats.BoatBatch`` (free form, the paper model in its
-fast kernel) and advances it with ``BoatBatch.advance``: the same servo model
+:class:`SimBackend` holds a one-boat ``envs.boats.BoatBatch`` (free form, calm water; the paper
+model in its fast kernel, or with ``fidelity="realistic"`` the boat identified on the lab's
+takes) and advances it with ``BoatBatch.advance``: the same servo model
 (``envs.actions.servo_expansion``) and the same physics as every simulated env. Each step the
 commanded forces go through the boards' units and back (force -> pulse width -> force,
 :mod:`transboat_gym.dynamics.propulsion`), so the simulation sees what the real ESCs would: the
@@ -17,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..dynamics import mechanism, propulsion
-from ..dynamics.params import PAPER_PARAMS, TransBoatParams
+from ..dynamics.params import TransBoatParams
 from ..envs.boats import BoatBatch
 from ..validation import check_dt
 from .base import Command, Observation
@@ -26,12 +27,16 @@ __all__ = ["SimBackend"]
 
 
 class SimBackend:
-    """One boat of the paper model (RK4, forces held over ``dt``), no pacing.
+    """One simulated boat (RK4, forces held over ``dt``), no pacing.
 
     Args:
         dt: control step [s].
-        params: the model's parameters (Table II by default).
+        params: the model's parameters (default: the fidelity's, Table II for ``"paper"``, the
+            identified boat for ``"realistic"``).
         servo_rate_m_s: the expansion servo's rate [m/s].
+        fidelity: ``"paper"`` (Eqs. 8-16 with Table II) or ``"realistic"`` (the identified boat:
+            its masses and damping, in-water thrust calibration and lag; calm water, the true
+            state: the caller adds any sensor).
 
     Attributes:
         boats: the one-boat ``BoatBatch`` it steps (its state: ``q (6, 1)``, ``l``, ``f``, ``t``).
@@ -41,14 +46,17 @@ class SimBackend:
     def __init__(
         self,
         dt: float = 0.1,
-        params: TransBoatParams = PAPER_PARAMS,
+        params: TransBoatParams | None = None,
         servo_rate_m_s: float = mechanism.DEFAULT_EXPANSION_RATE_M_S,
+        fidelity: str = "paper",
     ) -> None:
         self.dt = check_dt(dt)
-        self.params = params
         self.boats = BoatBatch(
-            1, form="free", dt=self.dt, params=params, servo_rate_m_s=servo_rate_m_s
-        )
+            1, form="free", dt=self.dt, params=params, servo_rate_m_s=servo_rate_m_s,
+            fidelity=fidelity, sea_state="calm",
+        )  # fmt: skip
+        self.params: TransBoatParams = self.boats.params
+        self.fidelity = self.boats.fidelity.value
         self._map = propulsion.PropulsionMap.default()
         self._idx = np.zeros(1, dtype=np.int64)
         self._rngs = [np.random.default_rng(0)]  # the kernel draws nothing

@@ -191,7 +191,9 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
     config="boat.yaml"`` drives the real boat (or its digital twin) through
     :class:`~transboat_gym.backends.hardware.HardwareBackend`: the task (observation, reward,
     termination, info) runs unchanged on what the backend measures (``docs/design/hardware.md``);
-    :attr:`backend` is then that ``HardwareBackend`` (``None`` in simulation).
+    :attr:`backend` is then that ``HardwareBackend`` (``None`` in simulation). On hardware
+    ``fidelity`` defaults to ``"realistic"``: the ``boat_spec`` controllers predict with is the
+    boat identified on the lab's takes (``fidelity="paper"`` for Table II).
 
     ``reset(seed=..., options={"q0": [x, y, psi, u, v, r], "expansion_m": l})`` starts the
     episode at that state (see the module docstring; on hardware the boat stays where it is).
@@ -207,6 +209,9 @@ class CoreEnv(gym.Env[np.ndarray, np.ndarray]):
         kwargs, hw_config = _split_backend(kwargs)
         if clock is not None and hw_config is None:
             raise ValueError("clock= is for backend='hardware'; the sim has no clock")
+        if hw_config is not None and "fidelity" in self.options:
+            # the real boat: its spec (what controllers predict with) is the identified boat
+            kwargs.setdefault("fidelity", "realistic")
         options, self.render_mode = _split_render_mode(
             kwargs, self.options, self.metadata["render_modes"]
         )

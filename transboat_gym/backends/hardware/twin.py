@@ -4,7 +4,8 @@ Two :class:`~.emulator.BoardEmulator` boards on ptys (or the firmware under sima
 the same pty interface), a physics thread that reads the thruster board's pulse widths and the
 servo board's angles and advances the boat through the propulsion map
 (:meth:`~transboat_gym.backends.sim.SimBackend.apply_pulses`: the envs' own one-boat
-``BoatBatch``, its servo model and its paper-model kernel), a :class:`~.mocap.FakeMotive`
+``BoatBatch``, its servo model and, by default, the realistic plant's identified boat in calm
+water; ``fidelity="paper"`` for the paper model), a :class:`~.mocap.FakeMotive`
 streaming the simulated pose as NatNet frames on 127.0.0.1, and optionally the magnet's UDP
 emulator. :meth:`DigitalTwin.config` is the ``boat.yaml`` mapping that points the hardware
 backend at them.
@@ -40,7 +41,8 @@ __all__ = ["DigitalTwin"]
 class DigitalTwin:
     """Args: ``q0 (6,)`` start state, ``l0`` [m], ``time_scale``, ``physics_dt`` [s] of
     simulated time per physics step, ``mocap_rate_hz`` (simulated time), ``magnet``,
-    ``servo_deg`` (the config's map of the expansion to servo angles), ``clock``."""
+    ``servo_deg`` (the config's map of the expansion to servo angles), ``clock``,
+    ``fidelity`` (``"realistic"``: the boat identified on the lab's takes; ``"paper"``)."""
 
     def __init__(
         self,
@@ -53,18 +55,21 @@ class DigitalTwin:
         magnet: bool = False,
         servo_deg: tuple[float, float] = (0.0, 180.0),
         clock: Clock = REAL,
+        fidelity: str = "realistic",
     ) -> None:
         import threading
 
         self.clock = clock
         self.time_scale = float(time_scale)
         self.servo_deg = servo_deg
-        self.plant = SimBackend(dt=physics_dt)
+        self.plant = SimBackend(dt=physics_dt, fidelity=fidelity)
         self.plant.reset(np.asarray(q0, dtype=np.float64), l0)
         # The first step of a plant loads its compiled kernels (~0.1 s holding the GIL): do it
         # on a throwaway plant before any thread runs, so it never stalls the Motive stream
         # (on the real clock a 0.1 s gap after reset() is a pose_stale fault).
-        SimBackend(dt=physics_dt).apply_pulses((NEUTRAL_US,) * 4, l0)
+        warm = SimBackend(dt=physics_dt, fidelity=fidelity)
+        warm.reset(np.asarray(q0, dtype=np.float64), l0)
+        warm.apply_pulses((NEUTRAL_US,) * 4, l0)
         self._lock = threading.Lock()
         self.physics_steps = 0
         boot = round(100 * servo_deg[0] + 100 * (servo_deg[1] - servo_deg[0]) * l0 / 0.5)
