@@ -209,16 +209,34 @@ def test_force_map_changes_the_thrust_the_base_applies():
     assert validate_residual(logs, doubled, None)["rms_speed"] > 0.03
 
 
+@pytest.mark.slow
 @pytest.mark.labdata
 def test_on_the_lab_takes_the_residual_does_not_worsen_the_held_out_error(lab_data_dir):
+    from transboat_gym.sysid.fit import identify
     from transboat_gym.sysid.labrun import by_expansion, lab_takes, split_takes
 
     train, held = split_takes(lab_takes(labdata.extract_lab_archive()))
-    base = PhysicsBase(PAPER_PARAMS, load_realistic_drag())  # the shipped realistic plant
     cache: dict = {}
     train_logs, held_logs = by_expansion(train, cache=cache), by_expansion(held, cache=cache)
-    res = fit_residual(train_logs, base, seed=0)
-    before = validate_residual(held_logs, base, None)
-    after = validate_residual(held_logs, base, res)
-    assert after["rms_r"] < before["rms_r"]
-    assert after["rms_speed"] <= 1.05 * before["rms_speed"]
+    params, report = identify(train_logs, model="rich", fit_initial_velocity=False)
+    rich = PhysicsBase(params, report["drag"])
+    res, rep = fit_residual_report(train_logs, rich, seed=0)
+    # the one training take whose heading is off by ~160 deg is left out of the targets
+    assert len(rep["excluded_logs"]) == 1 and "Circle/Anticlockwise" in next(
+        iter(rep["excluded_logs"])
+    )
+    before = validate_residual(held_logs, rich, None)
+    after = validate_residual(held_logs, rich, res)
+    # measured: yaw rate 0.050 -> 0.031 rad/s, speed 0.0864 -> 0.0865 m/s (docs/design/residual.md)
+    assert after["rms_r"] < 0.8 * before["rms_r"]
+    assert after["rms_speed"] <= 1.03 * before["rms_speed"]
+    # on the shipped realistic plant (Table II's masses) no residual beats the physics on the
+    # validation takes, and the fit falls back to none
+    realistic = PhysicsBase(PAPER_PARAMS, load_realistic_drag())
+    res2, rep2 = fit_residual_report(train_logs, realistic, seed=0)
+    if rep2["best_step"] == 0:
+        assert not any(np.any(w) for w in res2.weights)
+    after2 = validate_residual(held_logs, realistic, res2)
+    before2 = validate_residual(held_logs, realistic, None)
+    assert after2["rms_speed"] <= 1.03 * before2["rms_speed"]
+    assert after2["rms_r"] <= 1.03 * before2["rms_r"]

@@ -199,7 +199,7 @@ def fit_residual_report(
     screen: bool = True,
     learning_rate: float = 3e-3,
     weight_decay: float = 1e-2,
-    validation_every: int = 0,
+    validation_every: int = 5,
     eval_every: int = 100,
     log: Callable[[str], None] | None = None,
 ) -> tuple[Residual, dict[str, Any]]:
