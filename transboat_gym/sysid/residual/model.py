@@ -8,14 +8,16 @@ in-water force map) predicts the body acceleration ``nu_dot``; a small network a
 where ``f`` are the in-water forces the base applies over the step [N] and ``l`` the expansion
 [m]. The network (:class:`Residual`) is two ``tanh`` layers on normalised inputs and a bounded
 output, ``g = a_max * tanh(z)``: whatever its inputs, ``|g| <= a_max`` per channel, so the
-residual can never drive the open-loop simulation off (the base's damping grows with the speed,
-the residual does not). Its weights are plain arrays in a JSON file (nothing loaded executes).
+residual cannot make the open-loop simulation diverge (the base's damping grows with the speed,
+the residual does not); it can still steer it somewhere wrong, which the fit's early stopping
+on open-loop validation guards. Its weights are plain arrays in a JSON file (nothing loaded
+executes).
 
 * :func:`simulate_residual`: the base's open-loop simulation (the rich structure of
   :func:`transboat_gym.sysid.models.simulate`: thrust clipped at the plateaus, first-order lag,
   its mean over each step applied, RK4 of :func:`transboat_gym.dynamics.step_plant`) with
   ``M(l) g`` added as a body force held over each step;
-* :func:`fit_residual`: fitted on training logs only (see :mod:`.residual_fit`);
+* :func:`fit_residual`: fitted on training logs only (:mod:`.training`);
 * :func:`validate_residual`: the held-out score in :func:`transboat_gym.sysid.fit.validate`'s
   format, so the base and base + residual are reported side by side.
 """

@@ -1,15 +1,23 @@
-"""Fitting the residual on training logs only: one-step targets, Adam, open-loop early stopping.
+"""Fitting the residual on training logs only: n-step targets, Adam, open-loop early stopping.
 
-Targets (teacher forcing, one step). For every pair of consecutive rows ``k, k + 1`` of a log
-(``h`` apart: the lab's 10 Hz takes are every 12th 120 Hz frame, so ``h`` is 11/12, 1 or 13/12
-of 0.1 s where frames were dropped; pairs further apart than 1.5 median steps are skipped),
-the base is stepped once over ``h`` from the *logged* state ``q_k`` with the thrust it would
-apply over that step (the lag run along the log's own commands), and
+Targets (:func:`residual_targets`). From every row ``k`` of a log the base runs ``horizon``
+steps (10 by default, 1 s at the lab's 10 Hz) from the *logged* state ``q_k`` with the thrust
+it would apply (the lag run along the log's own commands; the steps are the log's own, 11/12,
+1 or 13/12 of 0.1 s where the 120 Hz frames were decimated; a horizon over a gap of more than
+1.5 median steps is skipped), and the target ``y_k`` is the constant acceleration that, added
+over those steps, lands the base on the logged ``nu_{k+horizon}`` (to first order, through the
+rollout's sensitivity to it):
 
-    y_k = (nu_{k+1, logged} - nu_{k+1, base}) / h          [m/s^2, m/s^2, rad/s^2]
+    S_k y_k = nu_{k+horizon, logged} - nu_{k+horizon, base}      [m/s^2, m/s^2, rad/s^2]
 
-is the acceleration the base missed, held over the step: what :func:`.model.simulate_residual`
-adds (to first order in ``h``). Inputs are ``[nu_k, f_mean_k, l]``.
+the acceleration the base misses, as :func:`.model.simulate_residual` adds it. Inputs are
+``[nu_k, f_mean_k, l]``. One step (``horizon=1``) is teacher forcing; ten average the
+finite-difference noise of the logged velocities away and include the damping's answer to
+the correction (chosen by 5-fold cross-validation on the lab's training takes, docs).
+
+Screen. A log whose mean body velocity points more than 90 deg away from its mean thrust
+(:func:`heading_mismatch_deg`) has a wrong recorded heading and would teach the residual that
+the boat goes backwards under forward thrust; it is left out (and named in the report).
 
 Training. At each expansion every ``validation_every``-th log by name is set aside as a
 validation log: both parts are *training* logs, a caller's held-out logs never enter. The
@@ -17,11 +25,10 @@ network is fitted to the other logs' targets by minibatch Adam on the mean squar
 (each channel divided by its target's standard deviation) plus ``weight_decay`` times the
 squared weights; every ``eval_every`` steps it is scored open loop on the validation logs
 (:func:`.model.validate_residual`: ``(rms_speed / base's + rms_r / base's) / 2``), and the best
-one wins, the zero residual (the base alone, score 1) included: early stopping on the
-open-loop error, which the one-step loss does not track (measured: the one-step loss keeps
-falling while the open-loop score turns up after a few hundred steps). The output bound
-``a_max`` is twice the 99th percentile of ``|y|`` per channel. Everything is numpy, float64,
-seeded (initial weights, minibatch order): the same inputs give the same bits.
+one wins, the zero residual (the base alone, score 1) included, so the fit falls back to
+"no residual" where none helps on the validation logs (measured: on Table II's masses it does).
+The output bound ``a_max`` is twice the 99th percentile of ``|y|`` per channel. Everything is
+numpy, float64, seeded (initial weights, minibatch order): the same inputs give the same bits.
 """
 
 from __future__ import annotations
