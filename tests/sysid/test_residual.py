@@ -19,6 +19,7 @@ from transboat_gym.sysid.residual import (
     Residual,
     fit_residual,
     fit_residual_report,
+    heading_mismatch_deg,
     residual_targets,
     simulate_residual,
     validate_residual,
@@ -198,6 +199,30 @@ def test_bad_arguments_are_refused():
     bad_map = PhysicsBase(PAPER_PARAMS, force_map=lambda f: f[..., :3])
     with pytest.raises(ValueError, match="force_map must return finite forces"):
         validate_residual(logs, bad_map, None)
+
+
+def test_where_the_base_misses_nothing_the_fit_returns_no_residual():
+    # the base is the truth: on the validation logs (every 3rd by name: the straight runs)
+    # no trained residual can beat it, and the zero residual wins
+    truth = PhysicsBase(PAPER_PARAMS, TRUTH_DRAG)
+    logs = _logs((0.0, 0.25, 0.5), duration_s=6.0)
+    res, report = fit_residual_report(logs, truth, steps=200, validation_every=3)
+    assert report["validation_logs"] == ["0/straight", "0.25/straight", "0.5/straight"]
+    assert report["best_step"] == 0
+    assert not any(np.any(w) for w in res.weights + res.biases)
+    assert len(report["history"]) == 2  # scored at steps 100 and 200
+
+
+def test_heading_screen_flags_a_take_whose_heading_is_turned():
+    log = synthetic_log(PAPER_PARAMS, 0.2, "circle", 12.0, rate_hz=10.0, drag=TRUTH_DRAG)
+    ok = heading_mismatch_deg(log)
+    assert ok is not None and ok < 45.0
+    turned = dict(log, u=-log["u"], v=-log["v"], psi=log["psi"] + np.pi)  # body frame reversed
+    assert heading_mismatch_deg(turned) > 135.0
+    spin = synthetic_log(PAPER_PARAMS, 0.2, "spin", 12.0, rate_hz=10.0, drag=TRUTH_DRAG)
+    assert heading_mismatch_deg(spin) is None  # hardly moving: no direction to compare
+    _, report = fit_residual_report({0.2: {"ok": log, "turned": turned}}, BASE, steps=10)
+    assert list(report["excluded_logs"]) == ["0.2/turned"] and report["fit_logs"] == ["0.2/ok"]
 
 
 def test_force_map_changes_the_thrust_the_base_applies():

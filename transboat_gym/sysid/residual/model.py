@@ -88,6 +88,7 @@ class PhysicsBase:
         tau = float(self.thrust_time_constant_s)
         if not (math.isfinite(tau) and tau >= 0.0):
             raise ValueError(f"thrust_time_constant_s must be a finite number >= 0 s, got {tau}")
+        object.__setattr__(self, "thrust_time_constant_s", tau)
 
     def at(self, l: float) -> tuple[TransBoatParams, np.ndarray | None, np.ndarray]:
         """``(params, quad_drag, masses)`` at one expansion: the parameters as constants (as

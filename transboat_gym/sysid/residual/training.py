@@ -268,7 +268,9 @@ def fit_residual_report(
 
     def score(res: Residual) -> tuple[float, dict[str, Any]]:
         v = validate_residual(val_logs, base, res)
-        return 0.5 * (v["rms_speed"] / ref["rms_speed"] + v["rms_r"] / ref["rms_r"]), v
+        # relative to the base's errors (a base without error: any residual scores above 1)
+        sp = v["rms_speed"] / max(ref["rms_speed"], 1e-12)
+        return 0.5 * (sp + v["rms_r"] / max(ref["rms_r"], 1e-12)), v
 
     zero = Residual.zero(tuple(sizes[1:-1]), mean, std, bound)
     # without validation logs the last step wins; with them the best score (the base's is 1)
