@@ -40,8 +40,7 @@ from ...dynamics.params import HYDRO_NAMES, TransBoatParams
 from ...dynamics.thrusters import DEFAULT_THRUST_TIME_CONSTANT_S, ThrusterLimits
 from ...files import atomic_write_text
 from ...validation import check_number, load_json_file, reject_unknown
-from ..fit import _errors, _named, _prepare, _run_residuals
-from ..logs import validate_log
+from .scoring import grid_errors, log_grid, pooled_scores, run_scores
 
 __all__ = [
     "N_INPUTS",
@@ -337,22 +336,12 @@ def validate_residual(
     errs = []
     for l, logs in held_logs_by_l.items():
         l = float(base.params.check_expansion(l, "l"))
-        named = _named(logs)
-        cols = [validate_log(log, name, l) for name, log in named]
-        batch = _prepare(cols, [1.0, 1.0, 1.0])
-        q = simulate_residual(base, residual, batch.q0, batch.f, l, batch.dt)
-        err = _errors(q[:, None, :, 3:], batch)[0]
+        grid = log_grid(logs, l)
+        q = simulate_residual(base, residual, grid.q0, grid.f, l, grid.dt)
+        err = grid_errors(q[..., 3:], grid)
         errs.append(err)
-        for name, r in _run_residuals([n for n, _ in named], err, batch).items():
+        for name, r in run_scores(err, grid).items():
             runs[f"{l:g}/{name}"] = r
     if not errs:
         raise ValueError("validate_residual needs at least one log")
-    e = np.concatenate(errs)
-    rms = np.sqrt(np.mean(e**2, axis=0))
-    return {
-        "runs": runs,
-        "rms_speed": float(np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))),
-        "rms_u": float(rms[0]),
-        "rms_v": float(rms[1]),
-        "rms_r": float(rms[2]),
-    }
+    return {"runs": runs, **pooled_scores(errs)}

@@ -43,9 +43,9 @@ import numpy as np
 
 from ...dynamics.api import step_plant
 from ...validation import check_number, check_positive_int
-from ..fit import _named
 from ..logs import validate_log
 from .model import N_INPUTS, PhysicsBase, Residual, validate_residual
+from .scoring import named_logs
 
 __all__ = ["fit_residual", "fit_residual_report", "heading_mismatch_deg", "residual_targets"]
 
@@ -145,7 +145,7 @@ def _split(
     fit: dict[float, dict[str, Any]] = {}
     val: dict[float, dict[str, Any]] = {}
     for l, logs in sorted(logs_by_l.items()):
-        for i, (name, log) in enumerate(sorted(_named(logs), key=lambda kv: kv[0])):
+        for i, (name, log) in enumerate(sorted(named_logs(logs), key=lambda kv: kv[0])):
             is_val = every > 0 and i % every == every - 1
             (val if is_val else fit).setdefault(float(l), {})[name] = log
     return fit, val
@@ -240,7 +240,7 @@ def fit_residual_report(
     excluded: dict[str, float] = {}
     kept: dict[float, dict[str, Any]] = {}
     for l, logs in train_logs_by_l.items():
-        for name, lg in _named(logs):
+        for name, lg in named_logs(logs):
             ang = heading_mismatch_deg(lg, name) if screen else None
             if ang is not None and ang > _MAX_ANGLE_DEG:
                 excluded[f"{float(l):g}/{name}"] = ang
