@@ -4,9 +4,11 @@
         [--validation-every N]
 
 Reads the lab's 150 takes, splits them as :func:`transboat_gym.sysid.labrun.split_takes` does
-(103 train, 47 held out), builds the physics base on the training takes (``rich``: the rich
-model with all eight parameters fitted, as ``labrun.run``'s ``"rich"`` fit; ``realistic``: the
-shipped realistic plant, Table II + ``realistic_drag.json`` + the 0.15 s lag, nothing fitted),
+(103 train, 47 held out), builds the physics base (``realistic``, the default: the shipped
+realistic plant, the boat identified as a whole on the training takes, ``realistic_plant.json``:
+masses, damping, thrust calibration and lag, thrusters switched on with each take, nothing
+fitted here; ``rich``: the rich model with all eight parameters fitted on the training takes,
+as ``labrun.run``'s ``"rich"`` fit, the dynamometer map and a 0.15 s lag),
 fits :func:`transboat_gym.sysid.residual.fit_residual` on the training takes only, and prints
 for both models on the held-out takes: RMS of speed, u, v, r; speed / r by motion (straight,
 circle, spin); the median per-take ratio; and the same without the held-out takes whose
@@ -27,8 +29,7 @@ from typing import Any
 import numpy as np
 
 from transboat_gym import labdata
-from transboat_gym.dynamics.drag import load_realistic_drag
-from transboat_gym.dynamics.params import PAPER_PARAMS
+from transboat_gym.dynamics.identified import load_identified_plant
 from transboat_gym.files import atomic_write_text
 from transboat_gym.sysid.fit import identify
 from transboat_gym.sysid.labrun import by_expansion, lab_takes, split_takes
@@ -89,7 +90,7 @@ def tables(base: dict[str, Any], res: dict[str, Any], flagged: list[str]) -> lis
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--base", choices=("rich", "realistic"), default="rich")
+    ap.add_argument("--base", choices=("rich", "realistic"), default="realistic")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument(
@@ -116,7 +117,9 @@ def main(argv: list[str] | None = None) -> int:
         params, report = identify(train_logs, model="rich", fit_initial_velocity=False)
         base = PhysicsBase(params, report["drag"], report["thrust_time_constant_s"])
     else:
-        base = PhysicsBase(PAPER_PARAMS, load_realistic_drag())
+        plant = load_identified_plant()
+        base = PhysicsBase(plant.params, plant.drag, plant.thrust_time_constant_s,
+                           force_map=plant.calibration.apply, switched_on=True)  # fmt: skip
     print(f"physics base ({args.base}) in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
     residual, rep = fit_residual_report(

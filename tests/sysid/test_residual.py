@@ -10,6 +10,7 @@ import pytest
 
 from transboat_gym import labdata
 from transboat_gym.dynamics.drag import QuadraticDrag, load_realistic_drag
+from transboat_gym.dynamics.identified import load_identified_plant
 from transboat_gym.dynamics.params import PAPER_PARAMS
 from transboat_gym.sysid.fit import validate
 from transboat_gym.sysid.manoeuvres import Manoeuvre, synthetic_log
@@ -246,18 +247,19 @@ def test_on_the_lab_takes_the_residual_does_not_worsen_the_held_out_error(lab_da
     params, report = identify(train_logs, model="rich", fit_initial_velocity=False)
     rich = PhysicsBase(params, report["drag"])
     res, rep = fit_residual_report(train_logs, rich, seed=0)
-    # the one training take whose heading is off by ~160 deg is left out of the targets
-    assert len(rep["excluded_logs"]) == 1 and "Circle/Anticlockwise" in next(
-        iter(rep["excluded_logs"])
-    )
+    # the screen finds no take with a wrong heading since motive.unflip_heading takes the
+    # solution most frames agree on (two l = 0.4 circles were read sideways before)
+    assert not rep["excluded_logs"]
     before = validate_residual(held_logs, rich, None)
     after = validate_residual(held_logs, rich, res)
-    # measured: yaw rate 0.050 -> 0.031 rad/s, speed 0.0864 -> 0.0865 m/s (docs/design/residual.md)
+    # measured: yaw rate 0.051 -> 0.036 rad/s, speed 0.047 -> 0.036 m/s (docs/design/residual.md)
     assert after["rms_r"] < 0.8 * before["rms_r"]
     assert after["rms_speed"] <= 1.03 * before["rms_speed"]
-    # on the shipped realistic plant (Table II's masses) no residual beats the physics on the
-    # validation takes, and the fit falls back to none
-    realistic = PhysicsBase(PAPER_PARAMS, load_realistic_drag())
+    # on the shipped realistic plant (the boat identified as a whole) no residual beats the
+    # physics on the validation takes, and the fit falls back to none
+    plant = load_identified_plant()
+    realistic = PhysicsBase(plant.params, plant.drag, plant.thrust_time_constant_s,
+                            force_map=plant.calibration.apply, switched_on=True)  # fmt: skip
     res2, rep2 = fit_residual_report(train_logs, realistic, seed=0)
     if rep2["best_step"] == 0:
         assert not any(np.any(w) for w in res2.weights)

@@ -76,12 +76,15 @@ class PhysicsBase:
         thrust_time_constant_s: the first-order thrust lag ``tau`` [s] (0: none).
         force_map: maps logged thruster forces ``(..., 4)`` [N] (the dynamometer's, after the
             plateau clip) to the forces in the water the base applies; ``None`` = identity.
+        switched_on: the thrusters start each log at zero force (the identified plant's
+            hypothesis, ``sysid.whole``); else at the first row's command (running).
     """
 
     params: TransBoatParams
     drag: QuadraticDrag | None = None
     thrust_time_constant_s: float = DEFAULT_THRUST_TIME_CONSTANT_S
     force_map: Callable[[np.ndarray], np.ndarray] | None = field(default=None, compare=False)
+    switched_on: bool = False
 
     def __post_init__(self) -> None:
         tau = float(self.thrust_time_constant_s)
@@ -313,7 +316,7 @@ def simulate_residual(
     q = np.array(q0, dtype=np.float64)
     out = np.empty((len(f) + 1, *q.shape))
     out[0] = q
-    thrust = cmd[0].copy()
+    thrust = np.zeros_like(cmd[0]) if base.switched_on else cmd[0].copy()
     for k in range(len(f)):
         err = thrust - cmd[k]
         f_mean = cmd[k] + err * mean_factor

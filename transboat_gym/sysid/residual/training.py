@@ -82,7 +82,7 @@ def residual_targets(
     dt = float(np.median(steps))
     f = base.in_water(np.stack([cols[f"f{j}"] for j in range(1, 5)], axis=-1))
     f_mean = np.empty((len(steps), 4))
-    thrust = f[0].copy()
+    thrust = np.zeros_like(f[0]) if base.switched_on else f[0].copy()
     for k, h in enumerate(steps):
         decay, mean_factor = base.lag_constants(float(h))
         err = thrust - f[k]
