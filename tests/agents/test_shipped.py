@@ -55,8 +55,9 @@ def _tracking_mae(name: str, **env_kw) -> float:
 
 @pytest.mark.parametrize("name", ["ppo-tracking-contracted", "ppo-tracking-expanded"])
 def test_shipped_tracking_agent_tracks_the_square_in_waves(name):
-    """Measured at shipping: 10-12 mm (contracted) MAE under the turbulent sea with the
-    realistic plant; the NMPC gets 32-36 mm there. Bound: 25 mm."""
+    """Measured at shipping (retrained on the identified plant, issue 16): 10.5-11.3 mm
+    (contracted), 7.5-8.6 mm (expanded) MAE under the turbulent sea with the realistic plant; the
+    NMPC gets 38-53 mm there. Bound: 25 mm."""
     mae = _tracking_mae(name, sea_state="turbulent", fidelity="realistic")
     assert mae < 0.025, mae
 

@@ -382,8 +382,10 @@ class BridgeEnv(CoreEnv):
     ## Arguments
     ``form``: ``contracted | expanded | free`` or an expansion in m; ``sea_state``: ``calm |
     turbulent`` or a wave object (on the boat only: the blocks feel no waves in v0);
-    ``fidelity``: ``paper | realistic``; ``dt``: control step [s] (0.1); ``params``: Table II
-    or a JSON path; ``randomize``: relative scale of per-episode boat parameter randomisation
+    ``fidelity``: ``paper | realistic``; ``dt``: control step [s] (0.1); ``params``: ``paper``
+    (Table II), ``identified`` or a JSON path (default: the fidelity's); ``randomize``
+    (``identified`` with ``fidelity="realistic"``: a bootstrap boat per episode): relative
+    scale of per-episode boat parameter randomisation
     in [0, 0.5] (0); ``n_blocks``: blocks in the bridge (``design``'s, 6); ``design``: a
     ``tasks.bridge_design.BridgeDesign`` (bridge origin and heading, pickup pose, attachment
     tolerances, start); ``block``: a ``tasks.blocks.BlockParams``; ``docking``: a

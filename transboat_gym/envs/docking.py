@@ -275,14 +275,15 @@ class DockingEnv(CoreEnv):
     ## Arguments
     ``form``: ``contracted | expanded | free`` or an expansion in m; ``sea_state``: ``calm |
     turbulent`` or a wave object; ``fidelity``: ``paper | realistic``; ``dt``: control step [s]
-    (0.1); ``params``: Table II or a JSON path; ``randomize``: relative scale of per-episode
-    parameter randomisation, in [0, 0.5] (0); ``attitude``: simulate roll and pitch in calm water
-    with the paper model too (True; False keeps them 0 there and halves the step's cost; they are
-    always on with waves or ``fidelity="realistic"``); ``docking``: a
-    ``tasks.docking.DockingParams`` (dock pose, damper envelope, magnet, contact, start
-    distribution); ``reward_weights``: a ``tasks.docking.DockingWeights``; ``obs_mode``:
-    ``task`` (the Box above) or ``controller`` (a Dict of it and the measured state, clock and
-    expansion, ``transboat_gym.envs.spec``).
+    (0.1); ``params``: ``paper`` (Table II), ``identified`` or a JSON path (default: the
+    fidelity's); ``randomize``: relative scale of per-episode parameter randomisation, in [0,
+    0.5] (0), or ``identified`` (realistic: a bootstrap boat per episode); ``attitude``:
+    simulate roll and pitch in calm water with the paper model too (True; False keeps them 0
+    there and halves the step's cost; they are always on with waves or
+    ``fidelity="realistic"``); ``docking``: a ``tasks.docking.DockingParams`` (dock pose, damper
+    envelope, magnet, contact, start distribution); ``reward_weights``: a
+    ``tasks.docking.DockingWeights``; ``obs_mode``: ``task`` (the Box above) or ``controller``
+    (a Dict of it and the measured state, clock and expansion, ``transboat_gym.envs.spec``).
 
     Info: ``docked``, ``retries``, ``phase`` (0 to R1, 1 to R2, 2 docked), ``magnet_on``,
     ``time_s``, ``q``, ``thrust_n``, ``expansion_m``, ``roll_rad``, ``pitch_rad``, ``gap_m``,

@@ -227,8 +227,11 @@ class TrackingEnv(CoreEnv):
     ## Arguments
     ``trajectory``: ``circle | square | hourglass | random`` or a ``(K, 2)`` waypoint array;
     ``form``: ``contracted | expanded | free`` or an expansion in m; ``sea_state``: ``calm``;
-    ``fidelity``: ``paper``; ``dt``: control step [s] (0.1); ``params``: Table II or a JSON
-    path; ``randomize``: relative scale of per-episode parameter randomisation, in [0, 0.5] (0);
+    ``fidelity``: ``paper``; ``dt``: control step [s] (0.1); ``params``: ``paper`` (Table II),
+    ``identified`` (the boat identified on the lab's takes) or a JSON path (default: the
+    fidelity's); ``randomize``: relative scale of per-episode parameter randomisation, in
+    [0, 0.5] (0), or ``identified`` (``fidelity="realistic"``: a boat of the identification's
+    bootstrap per episode);
     ``speed_mps``: reference speed (0.15); ``reset_noise_m`` (0.25); ``reward_weights``;
     ``obs_mode``: ``task`` (the Box above) or ``controller`` (a Dict of it and the measured state,
     clock, expansion and the reference window, ``transboat_gym.envs.spec``); ``reference_steps``:
