@@ -7,7 +7,7 @@ import pytest
 
 from transboat_gym.dynamics import step_plant
 from transboat_gym.dynamics.current import Current, current_velocity
-from transboat_gym.dynamics.drag import load_realistic_drag
+from transboat_gym.dynamics.identified import load_realistic_drag
 
 
 def test_uniform_current_everywhere(rng):

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from transboat_gym.dynamics import PAPER_PARAMS, fossen, step_plant
-from transboat_gym.dynamics.drag import QuadraticDrag, load_realistic_drag
+from transboat_gym.dynamics.drag import QuadraticDrag
+from transboat_gym.dynamics.identified import load_realistic_drag
 
 #: A drag of the size the lab's takes gave with Table II's masses held (before issue 16): the
 #: steady-speed tests need one that dominates Table II's linear damping.

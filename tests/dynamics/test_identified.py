@@ -142,7 +142,8 @@ def test_realistic_plant_is_the_identified_boat_and_paper_stays_table_ii():
     assert cfg.thrusters.calibration is PLANT.calibration
     assert float(cfg.thrusters.time_constant_s) == PLANT.thrust_time_constant_s
     assert PlantConfig.paper().params is PAPER_PARAMS
-    assert load_params("identified") is PLANT.params
+    with pytest.raises(ValueError, match="parameter file identified does not exist"):
+        load_params("identified")  # an env option (envs.boats.resolve_params), not a file
 
 
 def test_calibrated_plant_fast_equals_numpy_loop():

@@ -27,8 +27,9 @@ import transboat_gym  # noqa: F401 - registers the ids
 from transboat_gym.dynamics import PAPER_PARAMS, plant
 from transboat_gym.dynamics.attitude import AttitudeParams
 from transboat_gym.dynamics.current import Current
-from transboat_gym.dynamics.drag import QuadraticDrag, load_realistic_drag
+from transboat_gym.dynamics.drag import QuadraticDrag
 from transboat_gym.dynamics.hull import Hull
+from transboat_gym.dynamics.identified import load_realistic_drag
 from transboat_gym.dynamics.plant import PlantConfig, PlantState, plant_reset, plant_step
 from transboat_gym.dynamics.thrusters import ThrusterDynamics, ThrusterLimits
 from transboat_gym.dynamics.waves import JonswapSea, RegularWave, realise

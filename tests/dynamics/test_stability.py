@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from transboat_gym.dynamics import PAPER_PARAMS, fossen, step, step_plant
-from transboat_gym.dynamics.drag import load_realistic_drag
+from transboat_gym.dynamics.identified import load_realistic_drag
 
 #: stiff but valid parameters: m = 0.001 kg, Xu = 100 kg/s (D/M = 1e5 1/s)
 STIFF = {"m1": [0.001], "m2": [0.001], "Xu": [100.0], "Yv": [100.0]}

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from transboat_gym import labdata
-from transboat_gym.dynamics.drag import QuadraticDrag, load_realistic_drag
-from transboat_gym.dynamics.identified import load_identified_plant
+from transboat_gym.dynamics.drag import QuadraticDrag
+from transboat_gym.dynamics.identified import load_identified_plant, load_realistic_drag
 from transboat_gym.dynamics.params import PAPER_PARAMS
 from transboat_gym.sysid.fit import validate
 from transboat_gym.sysid.manoeuvres import Manoeuvre, synthetic_log

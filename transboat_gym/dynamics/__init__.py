@@ -18,7 +18,7 @@ from .attitude import (
     thrust_heel,
 )
 from .current import Current, current_velocity
-from .drag import QuadraticDrag, load_realistic_drag
+from .drag import QuadraticDrag
 from .fossen import (
     coriolis,
     damping,
@@ -30,7 +30,12 @@ from .fossen import (
     step_reference,
 )
 from .hull import HULL, Hull
-from .identified import IdentifiedBoat, IdentifiedPlant, load_identified_plant
+from .identified import (
+    IdentifiedBoat,
+    IdentifiedPlant,
+    load_identified_plant,
+    load_realistic_drag,
+)
 from .mechanism import (
     DEFAULT_EXPANSION_RATE_M_S,
     EXPANSION_RANGE_M,

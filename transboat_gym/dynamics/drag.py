@@ -29,7 +29,7 @@ from ..validation import (
     reject_unknown,
 )
 
-__all__ = ["QuadraticDrag", "load_realistic_drag"]
+__all__ = ["QuadraticDrag"]
 
 _FIELDS = ("X_uu", "N_rr")
 _UNITS = {"X_uu": "kg/m", "N_rr": "kg m^2"}
@@ -115,11 +115,3 @@ class QuadraticDrag:
 
     def __repr__(self) -> str:
         return f"QuadraticDrag(X_uu={self.X_uu.tolist()}, N_rr={self.N_rr.tolist()})"
-
-
-def load_realistic_drag() -> QuadraticDrag:
-    """The realistic plant's :class:`QuadraticDrag`: the identified plant's
-    (:func:`~.identified.load_identified_plant`)."""
-    from .identified import load_identified_plant  # identified imports this module
-
-    return load_identified_plant().drag

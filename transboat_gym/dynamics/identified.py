@@ -38,6 +38,7 @@ __all__ = [
     "IdentifiedPlant",
     "identified_plant_path",
     "load_identified_plant",
+    "load_realistic_drag",
 ]
 
 IDENTIFIED_FORMAT = "transboat-gym/identified-plant"
@@ -187,3 +188,8 @@ def identified_plant_path() -> Path:
 def load_identified_plant() -> IdentifiedPlant:
     """The shipped :class:`IdentifiedPlant` (read once)."""
     return IdentifiedPlant.from_json(identified_plant_path())
+
+
+def load_realistic_drag() -> QuadraticDrag:
+    """The realistic plant's :class:`~.drag.QuadraticDrag`: the identified boat's."""
+    return load_identified_plant().drag

@@ -307,22 +307,19 @@ class TransBoatParams:
 PAPER_PARAMS = TransBoatParams(**{k: np.array(v) for k, v in _TABLE_II.items()})
 
 
-#: ``params="identified"``: the boat identified on the lab's takes (``dynamics.identified``).
+#: ``params="identified"`` of the envs: the boat identified on the lab's takes
+#: (``dynamics.identified``; resolved by ``envs.boats.resolve_params``).
 IDENTIFIED = "identified"
 
 
 def load_params(
     spec: TransBoatParams | str | os.PathLike[str] | Mapping[str, Any] | None,
 ) -> TransBoatParams:
-    """Resolve a user's ``params=`` argument: ``None`` or ``"paper"`` (Table II),
-    ``"identified"`` (the realistic plant's identified boat), an object, a mapping, or the path
-    of a JSON file."""
+    """Resolve a user's ``params=`` argument: ``None`` or ``"paper"`` (Table II), an object, a
+    mapping, or the path of a JSON file. (The envs also take ``"identified"``, the realistic
+    plant's boat: ``dynamics.identified.load_identified_plant().params``.)"""
     if spec is None or (isinstance(spec, str) and spec == "paper"):
         return PAPER_PARAMS
-    if isinstance(spec, str) and spec == IDENTIFIED:
-        from .identified import load_identified_plant  # identified imports this module
-
-        return load_identified_plant().params
     if isinstance(spec, TransBoatParams):
         return spec
     if isinstance(spec, Mapping):

@@ -366,8 +366,10 @@ def _padded(coef: np.ndarray, n: int) -> np.ndarray:
 
 
 def resolve_params(params: Any, fidelity: Fidelity) -> Any:
-    """A ``params=`` option with its default filled in: the identified boat's parameters for
-    the realistic fidelity (``"identified"``), Table II otherwise."""
+    """A ``params=`` option with its default filled in and ``"identified"`` resolved: the
+    identified boat's parameters for the realistic fidelity, Table II otherwise."""
     if params is None:
-        return IDENTIFIED if fidelity is Fidelity.REALISTIC else "paper"
+        params = IDENTIFIED if fidelity is Fidelity.REALISTIC else "paper"
+    if isinstance(params, str) and params == IDENTIFIED:
+        return load_identified_plant().params
     return params

@@ -14,9 +14,10 @@ both; :func:`validate` scores identified parameter functions on (held-out) logs.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -25,12 +26,12 @@ from scipy.optimize import least_squares
 from ..dynamics.drag import QuadraticDrag
 from ..dynamics.params import HYDRO_NAMES, PAPER_PARAMS, TransBoatParams
 from ..dynamics.thrusters import DEFAULT_THRUST_TIME_CONSTANT_S
+from .grid import LogGrid, channel_weights, grid_errors, layout, named_logs, run_scores
 from .logs import MIN_SAMPLES, validate_log
 from .models import DRAG_NAMES, ModelStructure, free_names, parameter_names, simulate, twin_of
 
 __all__ = ["MIN_SAMPLES", "fit_expansion", "identify", "regress", "regress_drag", "validate"]
 
-_VEL = ("u", "v", "r")
 _FD_STEP = 1e-6  # forward-difference step, in log-parameter space and in m/s, rad/s
 _NU0_RANGE = 0.5  # how far a fitted initial velocity may move from the logged one
 #: Default bounds of the drag terms [kg/m], [kg m^2] (no paper value to scale from).
@@ -45,68 +46,26 @@ _FIT_KWARGS = (
 )
 
 
-def _named(logs: Any) -> list[tuple[str, Any]]:
-    if isinstance(logs, Mapping):
-        return [(str(k), v) for k, v in logs.items()]
-    if isinstance(logs, Sequence) and not isinstance(logs, str):
-        return [(str(i), v) for i, v in enumerate(logs)]
-    raise ValueError(f"logs must be a mapping or a sequence of logs, got {type(logs).__name__}")
+_named = named_logs
 
 
 @dataclass(frozen=True)
-class _Batch:
-    """All logs of one expansion laid out for one batched simulation.
+class _Batch(LogGrid):
+    """All logs of one expansion laid out for one batched simulation (:func:`.grid.layout`),
+    with the square roots of the channel weights ``sqrt_w (3,)``."""
 
-    The simulation runs on one grid of step ``dt`` (the finest of the logs' median steps), each
-    log's thrust held from its latest row (zero-order hold); the simulated velocities are then
-    resampled, linearly, onto each log's own times.
-    """
-
-    q0: np.ndarray  # (n_logs, 6)
-    f: np.ndarray  # (n_steps, n_logs, 4)
-    dt: float
-    idx: list[np.ndarray]  # per log: grid interval of each row after the first
-    frac: list[np.ndarray]  # per log: position inside that interval, [0, 1]
-    target: np.ndarray  # (rows, 3) experimental velocities, logs concatenated
-    sqrt_w: np.ndarray  # (3,)
-    bounds: np.ndarray  # (n_logs + 1,) first target row of each log
+    sqrt_w: np.ndarray = field(default_factory=lambda: np.ones(3))
 
 
-def _prepare(cols: list[dict[str, np.ndarray]], weights: Any) -> _Batch:
-    rel = [c["t"] - c["t"][0] for c in cols]
-    dt = min(float(np.median(np.diff(t))) for t in rel)
-    n_steps = max(math.ceil(t[-1] / dt - 1e-9) for t in rel)
-    grid = np.arange(n_steps) * dt
-    f = np.empty((n_steps, len(cols), 4))
-    idx, frac = [], []
-    for i, (c, t) in enumerate(zip(cols, rel, strict=True)):
-        row = np.clip(np.searchsorted(t, grid + 1e-9 * dt, side="right") - 1, 0, len(t) - 1)
-        f[:, i] = np.stack([c[f"f{j}"][row] for j in range(1, 5)], axis=-1)
-        pos = t[1:] / dt
-        k = np.minimum(np.floor(pos).astype(int), n_steps - 1)
-        idx.append(k)
-        frac.append(pos - k)
-    target = np.concatenate([np.stack([c[v][1:] for v in _VEL], axis=-1) for c in cols])
-    if weights is None:
-        # Equalise the channels: each error is measured against its channel's RMS velocity.
-        rms = np.sqrt(np.mean(target**2, axis=0))
-        w = 1.0 / np.maximum(rms, 1e-3 * max(float(rms.max()), 1e-12)) ** 2
-    else:
-        w = np.asarray(weights, dtype=np.float64)
-        if w.shape != (3,) or not (np.isfinite(w).all() and (w >= 0).all() and w.sum() > 0):
-            raise ValueError(f"weights must be 3 non-negative numbers [W_u, W_v, W_r], got {w}")
-    q0 = np.stack([[c[k][0] for k in ("x", "y", "psi", "u", "v", "r")] for c in cols])
-    bounds = np.concatenate([[0], np.cumsum([len(t) - 1 for t in rel])])
-    return _Batch(q0, f, dt, idx, frac, target, np.sqrt(w), bounds)
+def _prepare(cols: list[dict[str, np.ndarray]], weights: Any, names: Any = None) -> _Batch:
+    grid = layout(cols, [str(i) for i in range(len(cols))] if names is None else names)
+    sqrt_w = channel_weights(grid.target, weights)
+    return _Batch(**{f.name: getattr(grid, f.name) for f in fields(LogGrid)}, sqrt_w=sqrt_w)
 
 
 def _errors(nu: np.ndarray, b: _Batch) -> np.ndarray:
     """Unweighted errors ``(P, rows, 3)`` of the simulated ``nu (n_steps + 1, P, n_logs, 3)``."""
-    sim = []
-    for i, (k, a) in enumerate(zip(b.idx, b.frac, strict=True)):
-        lo, hi = nu[k, :, i], nu[k + 1, :, i]  # (rows_i, P, 3)
-        sim.append(lo + a[:, None, None] * (hi - lo))
-    return (b.target[:, None, :] - np.concatenate(sim)).transpose(1, 0, 2)
+    return grid_errors(nu, b)
 
 
 def _default_bounds(l: float) -> dict[str, tuple[float, float]]:
@@ -120,18 +79,7 @@ def _default_bounds(l: float) -> dict[str, tuple[float, float]]:
 
 def _run_residuals(names: list[str], err: np.ndarray, b: _Batch) -> dict[str, dict[str, float]]:
     """Per log: RMS error of u, v [m/s], r [rad/s] and of the planar speed [m/s]."""
-    out = {}
-    for i, name in enumerate(names):
-        e = err[b.bounds[i] : b.bounds[i + 1]]
-        rms = np.sqrt(np.mean(e**2, axis=0))
-        out[name] = {
-            "rms_u": float(rms[0]),
-            "rms_v": float(rms[1]),
-            "rms_r": float(rms[2]),
-            "rms_speed": float(np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))),
-            "rows": len(e),
-        }
-    return out
+    return run_scores(err, dataclasses.replace(b, names=tuple(names)))
 
 
 def fit_expansion(

@@ -36,6 +36,7 @@ __all__ = [
     "free_names",
     "parameter_names",
     "simulate",
+    "simulate_lagged",
     "twin_of",
 ]
 
@@ -116,20 +117,38 @@ def simulate(
         return out
     x_uu, n_rr = values[:, 6], values[:, 7]
     quad = np.stack([x_uu, x_uu, n_rr], axis=-1).reshape(p, 1, 3)
-    limits = ThrusterLimits.default()
-    cmd = limits.clip(f)
+    cmd = np.broadcast_to(ThrusterLimits.default().clip(f)[:, None], (n_steps, p, n_logs, 4))
+    return simulate_lagged(q, cmd, cmd[0], l, dt, params, quad, thrust_time_constant_s)
+
+
+def simulate_lagged(
+    q0: np.ndarray,
+    cmd: np.ndarray,
+    thrust0: np.ndarray,
+    l: float,
+    dt: float,
+    params: TransBoatParams,
+    quad: np.ndarray,
+    thrust_time_constant_s: float,
+) -> np.ndarray:
+    """Integrate ``step_plant`` under thrust commands ``cmd (n_steps, ..., 4)`` [N] followed by
+    a first-order lag from ``thrust0`` (the mean force over each step applied, the plant's
+    ``first_order_lag`` arithmetic with its constants formed once): ``q (n_steps + 1, ...,
+    6)`` from ``q0``. The rich structure's loop (and ``sysid.whole``'s)."""
     tau = float(thrust_time_constant_s)
-    # first_order_lag's arithmetic with the constants formed once (the command is held per step)
     if tau > 0.0:
         x = dt / tau
         decay, mean_factor = math.exp(-x), -math.expm1(-x) / x
     else:
         decay = mean_factor = 0.0
-    thrust = cmd[0].copy()
-    for k in range(n_steps):
+    q = np.array(q0, dtype=np.float64)
+    out = np.empty((len(cmd) + 1, *q.shape))
+    out[0] = q
+    thrust = np.array(thrust0, dtype=np.float64)
+    for k in range(len(cmd)):
         err = thrust - cmd[k]
         f_mean = cmd[k] + err * mean_factor
         thrust = cmd[k] + err * decay
-        q = step_plant(q, np.broadcast_to(f_mean, (p, n_logs, 4)), l, dt, params, quad_drag=quad)
+        q = step_plant(q, f_mean, l, dt, params, quad_drag=quad)
         out[k + 1] = q
     return out

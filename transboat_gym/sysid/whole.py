@@ -36,12 +36,12 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..dynamics.api import step_plant
 from ..dynamics.drag import QuadraticDrag
 from ..dynamics.params import HYDRO_NAMES, PAPER_PARAMS, TransBoatParams
 from ..dynamics.thrusters import ThrustCalibration, ThrusterLimits
-from .fit import _errors, _named, _prepare, _run_residuals
+from .grid import LogGrid, channel_weights, grid_errors, layout, named_logs, run_scores
 from .logs import validate_log
+from .models import simulate_lagged
 
 __all__ = [
     "HULL_NAMES",
@@ -121,41 +121,28 @@ def simulate_whole(
     quad = np.stack([values[:, 6], values[:, 6], values[:, 7]], axis=-1).reshape(p, 1, 3)
     # (n_steps, P, n_logs, 4) in-water commands
     cmd = cal.apply(np.broadcast_to(lim.clip(f)[:, None], (n_steps, p, n_logs, 4)))
-    tau = float(thrust_time_constant_s)
-    if tau > 0.0:
-        x = dt / tau
-        decay, mean_factor = math.exp(-x), -math.expm1(-x) / x
-    else:
-        decay = mean_factor = 0.0
-    thrust = np.zeros_like(cmd[0]) if switched_on else cmd[0].copy()
-    q = np.array(np.broadcast_to(q0, (p, n_logs, 6)), dtype=np.float64)
-    out = np.empty((n_steps + 1, p, n_logs, 6))
-    out[0] = q
-    for k in range(n_steps):
-        err = thrust - cmd[k]
-        f_mean = cmd[k] + err * mean_factor
-        thrust = cmd[k] + err * decay
-        q = step_plant(q, f_mean, l, dt, params, quad_drag=quad)
-        out[k + 1] = q
-    return out
+    thrust0 = np.zeros_like(cmd[0]) if switched_on else cmd[0]
+    q = np.broadcast_to(q0, (p, n_logs, 6))
+    return simulate_lagged(q, cmd, thrust0, l, dt, params, quad, thrust_time_constant_s)
 
 
 @dataclass(frozen=True)
 class _Expansion:
     l: float
-    names: list[str]
-    batch: Any  # fit._Batch
+    grid: LogGrid
+    sqrt_w: np.ndarray  # (3,) square roots of the channel weights
 
 
 def _layout(logs_by_l: Mapping[float, Any], weights: Any) -> list[_Expansion]:
     out = []
     for l, logs in sorted(logs_by_l.items()):
         l = float(PAPER_PARAMS.check_expansion(l, "l"))
-        named = _named(logs)
+        named = named_logs(logs)
         if not named:
             raise ValueError(f"no log at l = {l} m")
         cols = [validate_log(log, name, l) for name, log in named]
-        out.append(_Expansion(l, [n for n, _ in named], _prepare(cols, weights)))
+        grid = layout(cols, [n for n, _ in named])
+        out.append(_Expansion(l, grid, channel_weights(grid.target, weights)))
     if not out:
         raise ValueError("fit_whole needs logs at one expansion at least")
     return out
@@ -231,7 +218,7 @@ def fit_whole(
         raise ValueError(f"take_weight must be 'rows' or 'equal', got {take_weight!r}")
     row_w = []
     for e in exps:
-        n_rows = np.diff(e.batch.bounds)
+        n_rows = np.diff(e.grid.bounds)
         per = np.ones(len(n_rows)) if take_weight == "rows" else np.sqrt(n_rows.mean() / n_rows)
         row_w.append(np.repeat(per, n_rows)[:, None])
     n_t = 1 if fit_lag else 0
@@ -268,15 +255,15 @@ def fit_whole(
         for j, st in enumerate(sets):
             by_tau.setdefault(st[2], []).append(j)
         for i, e in enumerate(exps):
-            err = np.empty((len(sets), len(e.batch.target), 3))
+            err = np.empty((len(sets), len(e.grid.target), 3))
             for tau, js in by_tau.items():
                 vals = _values({n: np.array([sets[j][0][i, c] for j in js]) for c, n in
                                 enumerate(names)})  # fmt: skip
                 gains = np.stack([sets[j][1] for j in js])
                 try:
-                    q = simulate_whole(vals, gains, e.batch.q0, e.batch.f, e.l, e.batch.dt,
+                    q = simulate_whole(vals, gains, e.grid.q0, e.grid.f, e.l, e.grid.dt,
                                        tau, switched_on=fit_lag)  # fmt: skip
-                    err[js] = _errors(q[..., 3:], e.batch) * e.batch.sqrt_w * row_w[i]
+                    err[js] = grid_errors(q[..., 3:], e.grid) * e.sqrt_w * row_w[i]
                 except ValueError:
                     err[js] = _DIVERGED
             out.append(err.reshape(len(sets), -1))
@@ -310,7 +297,7 @@ def fit_whole(
         jm = np.zeros((base.size, len(z)))
         col0 = 0
         for i, e in enumerate(exps):
-            rows = 3 * len(e.batch.target)
+            rows = 3 * len(e.grid.target)
             for j in range(n_h):
                 jm[col0 : col0 + rows, i * n_h + j] = diff[j, col0 : col0 + rows]
             col0 += rows
@@ -336,10 +323,10 @@ def fit_whole(
     cal = ThrustCalibration(gains=gains)
     runs: dict[str, dict[str, float]] = {}
     for e in exps:
-        q = simulate_whole(_values(points[e.l])[None], gains[None], e.batch.q0, e.batch.f,
-                           e.l, e.batch.dt, tau, switched_on=fit_lag)  # fmt: skip
-        err = _errors(q[..., 3:], e.batch)[0]
-        for name, r in _run_residuals(e.names, err, e.batch).items():
+        q = simulate_whole(_values(points[e.l])[None], gains[None], e.grid.q0, e.grid.f,
+                           e.l, e.grid.dt, tau, switched_on=fit_lag)  # fmt: skip
+        err = grid_errors(q[..., 3:], e.grid)[0]
+        for name, r in run_scores(err, e.grid).items():
             runs[f"{e.l:g}/{name}"] = r
     return WholeFit(points, params, drag, cal, runs, float(sol.fun @ sol.fun), int(sol.nfev),
                     tau, bool(fit_lag))  # fmt: skip
@@ -385,17 +372,17 @@ def validate_whole(
     for e in _layout(logs_by_l, [1.0, 1.0, 1.0]):
         h, d = params.hydro(e.l), drag.at(e.l)
         vals = np.array([[float(getattr(h, n)) for n in HYDRO_NAMES] + [float(d[0]), float(d[2])]])
-        q = simulate_whole(vals, gains.reshape(1, 4, 2), e.batch.q0, e.batch.f, e.l, e.batch.dt,
+        q = simulate_whole(vals, gains.reshape(1, 4, 2), e.grid.q0, e.grid.f, e.l, e.grid.dt,
                            thrust_time_constant_s, switched_on=switched_on)  # fmt: skip
-        err = _errors(q[..., 3:], e.batch)[0]
+        err = grid_errors(q[..., 3:], e.grid)[0]
         errs.append(err)
-        for name, r in _run_residuals(e.names, err, e.batch).items():
+        for name, r in run_scores(err, e.grid).items():
             runs[f"{e.l:g}/{name}"] = r
         if return_states:
-            for i, name in enumerate(e.names):
-                a, b = e.batch.bounds[i], e.batch.bounds[i + 1]
-                sim = np.concatenate([e.batch.q0[i : i + 1, 3:], (e.batch.target - err)[a:b]])
-                t = np.concatenate([[0.0], (e.batch.idx[i] + e.batch.frac[i]) * e.batch.dt])
+            for i, name in enumerate(e.grid.names):
+                a, b = e.grid.bounds[i], e.grid.bounds[i + 1]
+                sim = np.concatenate([e.grid.q0[i : i + 1, 3:], (e.grid.target - err)[a:b]])
+                t = np.concatenate([[0.0], (e.grid.idx[i] + e.grid.frac[i]) * e.grid.dt])
                 states[f"{e.l:g}/{name}"] = {"t": t, "u": sim[:, 0], "v": sim[:, 1],
                                              "r": sim[:, 2]}  # fmt: skip
     err = np.concatenate(errs)
@@ -430,10 +417,10 @@ def lag_profile(
             cost = 0.0
             for e in _layout(logs_by_l, None):
                 vals = _values(fit.points[e.l])[None]
-                q = simulate_whole(vals, gains, e.batch.q0, e.batch.f, e.l, e.batch.dt,
+                q = simulate_whole(vals, gains, e.grid.q0, e.grid.f, e.l, e.grid.dt,
                                    float(tau), switched_on=mode == "switched_on")  # fmt: skip
-                err = _errors(q[..., 3:], e.batch)[0] * e.batch.sqrt_w
-                keep = np.concatenate([np.asarray(k) * e.batch.dt < window_s for k in e.batch.idx])
+                err = grid_errors(q[..., 3:], e.grid)[0] * e.sqrt_w
+                keep = np.concatenate([np.asarray(k) * e.grid.dt < window_s for k in e.grid.idx])
                 cost += float(np.sum(err[keep] ** 2))
             out[mode].append(cost)
     return out

@@ -1,7 +1,7 @@
 """An opt-in learned residual on top of the identified physics (issue 16, item 6).
 
 :mod:`.model`: the physics base, the network and its file, the open-loop simulation and the
-held-out score; :mod:`.scoring`: logs on one grid and their errors, as ``sysid.fit`` scores
+held-out score (on :mod:`transboat_gym.sysid.grid`, as ``sysid.fit`` scores)
 them; :mod:`.training`: the fit on training logs. See ``docs/design/residual.md``.
 """
 

@@ -40,7 +40,7 @@ from ...dynamics.params import HYDRO_NAMES, TransBoatParams
 from ...dynamics.thrusters import DEFAULT_THRUST_TIME_CONSTANT_S, ThrusterLimits
 from ...files import atomic_write_text
 from ...validation import check_number, load_json_file, reject_unknown
-from .scoring import grid_errors, log_grid, pooled_scores, run_scores
+from ..grid import grid_errors, log_grid, pooled_scores, run_scores
 
 __all__ = [
     "N_INPUTS",

@@ -43,9 +43,9 @@ import numpy as np
 
 from ...dynamics.api import step_plant
 from ...validation import check_number, check_positive_int
+from ..grid import named_logs
 from ..logs import validate_log
 from .model import N_INPUTS, PhysicsBase, Residual, validate_residual
-from .scoring import named_logs
 
 __all__ = ["fit_residual", "fit_residual_report", "heading_mismatch_deg", "residual_targets"]
 

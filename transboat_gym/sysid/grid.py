@@ -1,9 +1,10 @@
-"""Logs laid out on one simulation grid, and their open-loop errors, as ``sysid.fit`` scores.
+"""Logs laid out on one simulation grid, and their open-loop errors: what every fit scores.
 
-The same arithmetic as :func:`transboat_gym.sysid.fit.validate` (one grid of the finest
-median step of the logs, each log's thrust held from its latest row, the simulated
-velocities interpolated linearly onto each log's own times), so that the physics scored here
-and there gives the same bits (a test holds them equal).
+One grid of the finest median step of the logs, each log's thrust held from its latest row
+(zero-order hold), the simulated velocities interpolated linearly onto each log's own times.
+:mod:`.fit`, :mod:`.whole` and :mod:`.residual` all simulate on a :class:`LogGrid` and score
+with :func:`grid_errors` and :func:`run_scores`, so a physics scored by any of them gives the
+same bits.
 """
 
 from __future__ import annotations
@@ -15,9 +16,18 @@ from typing import Any
 
 import numpy as np
 
-from ..logs import validate_log
+from .logs import validate_log
 
-__all__ = ["LogGrid", "log_grid", "named_logs", "pooled_scores", "run_scores"]
+__all__ = [
+    "LogGrid",
+    "channel_weights",
+    "grid_errors",
+    "layout",
+    "log_grid",
+    "named_logs",
+    "pooled_scores",
+    "run_scores",
+]
 
 _Q = ("x", "y", "psi", "u", "v", "r")
 _VEL = ("u", "v", "r")
@@ -61,6 +71,11 @@ def log_grid(logs: Any, l: float) -> LogGrid:
     if not named:
         raise ValueError("no log to score")
     cols = [validate_log(log, name, l) for name, log in named]
+    return layout(cols, [n for n, _ in named])
+
+
+def layout(cols: Sequence[Mapping[str, np.ndarray]], names: Sequence[str]) -> LogGrid:
+    """Checked log columns (:func:`~.logs.validate_log`'s) on one grid."""
     rel = [c["t"] - c["t"][0] for c in cols]
     dt = min(float(np.median(np.diff(t))) for t in rel)
     n_steps = max(math.ceil(t[-1] / dt - 1e-9) for t in rel)
@@ -77,16 +92,33 @@ def log_grid(logs: Any, l: float) -> LogGrid:
     target = np.concatenate([np.stack([c[v][1:] for v in _VEL], axis=-1) for c in cols])
     q0 = np.stack([[c[k][0] for k in _Q] for c in cols])
     bounds = np.concatenate([[0], np.cumsum([len(t) - 1 for t in rel])])
-    return LogGrid(tuple(n for n, _ in named), q0, f, dt, tuple(idx), tuple(frac), target, bounds)
+    return LogGrid(tuple(names), q0, f, dt, tuple(idx), tuple(frac), target, bounds)
+
+
+def channel_weights(target: np.ndarray, weights: Any = None) -> np.ndarray:
+    """``(3,)`` square roots of the diagonal of ``W`` for the ``u, v, r`` errors: ``weights``
+    (3 non-negative numbers), or by default one over each channel's mean square velocity in
+    ``target (rows, 3)``, so that the three count alike."""
+    if weights is None:
+        rms = np.sqrt(np.mean(target**2, axis=0))
+        w = 1.0 / np.maximum(rms, 1e-3 * max(float(rms.max()), 1e-12)) ** 2
+    else:
+        w = np.asarray(weights, dtype=np.float64)
+        if w.shape != (3,) or not (np.isfinite(w).all() and (w >= 0).all() and w.sum() > 0):
+            raise ValueError(f"weights must be 3 non-negative numbers [W_u, W_v, W_r], got {w}")
+    return np.sqrt(w)
 
 
 def grid_errors(nu: np.ndarray, grid: LogGrid) -> np.ndarray:
-    """``(rows, 3)`` logged minus simulated ``u, v, r`` of ``nu (n_steps + 1, n_logs, 3)``."""
+    """Logged minus simulated ``u, v, r`` of ``nu (n_steps + 1, [P,] n_logs, 3)`` (simulated
+    on the grid, ``P`` parameter sets optional): ``([P,] rows, 3)``."""
     sim = []
     for i, (k, a) in enumerate(zip(grid.idx, grid.frac, strict=True)):
-        lo, hi = nu[k, i], nu[k + 1, i]
-        sim.append(lo + a[:, None] * (hi - lo))
-    return grid.target - np.concatenate(sim)
+        lo, hi = nu[k, ..., i, :], nu[k + 1, ..., i, :]  # (rows_i, [P,] 3)
+        w = a.reshape((-1,) + (1,) * (lo.ndim - 1))
+        sim.append(lo + w * (hi - lo))
+    err = (grid.target.reshape((-1,) + (1,) * (nu.ndim - 3) + (3,))) - np.concatenate(sim)
+    return err if nu.ndim == 3 else np.moveaxis(err, 0, -2)
 
 
 def run_scores(err: np.ndarray, grid: LogGrid) -> dict[str, dict[str, float]]:
