@@ -125,8 +125,22 @@ class BoatBatch:
 
         coef, self.L0 = kernels.coefficients(self.params)
         self.coef = np.repeat(coef, self.n, axis=0) if self.per_boat else coef
-        self.drag_coef = np.zeros((self.n, 2, 3))  # per boat [X_uu, N_rr] polynomials (draws)
-        self.gains = np.zeros((self.n, 4, 2))  # per boat thrust calibration gains (draws)
+        if self.draws:  # the draws' arrays, formed once: a reset only picks one
+            self._draw_coef = np.concatenate(
+                [kernels.coefficients(b.params)[0] for b in self.draws]
+            )  # (D, 6, K)
+            if self._draw_coef.shape[1:] != coef.shape[1:]:
+                raise ValueError(
+                    f"the identified plant's bootstrap boats have coefficients of shape "
+                    f"{self._draw_coef.shape[1:]}, its point estimate {coef.shape[1:]}"
+                )
+            k = max(len(c) for b in self.draws for c in (b.drag.X_uu, b.drag.N_rr))
+            self._draw_drag = np.array(
+                [[_padded(b.drag.X_uu, k), _padded(b.drag.N_rr, k)] for b in self.draws]
+            )  # (D, 2, K)
+            self._draw_gains = np.array([b.calibration.gains for b in self.draws])  # (D, 4, 2)
+            self.drag_coef = np.repeat(self._draw_drag[:1], self.n, axis=0)  # per boat
+            self.gains = np.repeat(self._draw_gains[:1], self.n, axis=0)
         n = self.n
         self.q = np.zeros((6, n))  # true state, SoA
         self.meas = self.q  # what the agent sees: the true state unless a sensor is on
@@ -235,10 +249,10 @@ class BoatBatch:
             self.q[:, i] = q0[j]
             self.l[i] = l0[j]
             if self.draws:
-                drawn = self.draws[int(rng.integers(len(self.draws)))]
-                self.coef[i] = kernels.coefficients(drawn.params)[0][0]
-                self.drag_coef[i] = [_padded(drawn.drag.X_uu, 3), _padded(drawn.drag.N_rr, 3)]
-                self.gains[i] = drawn.calibration.gains
+                k = int(rng.integers(len(self.draws)))
+                self.coef[i] = self._draw_coef[k]
+                self.drag_coef[i] = self._draw_drag[k]
+                self.gains[i] = self._draw_gains[k]
             elif self.randomize > 0:
                 boat = self.params.randomize(rng, 1, self.randomize)
                 self.coef[i] = kernels.coefficients(boat)[0][0]
@@ -360,9 +374,10 @@ class BoatBatch:
 
 
 def _padded(coef: np.ndarray, n: int) -> np.ndarray:
-    """Polynomial coefficients (highest order first) with leading zeros to length ``n``."""
+    """Polynomial coefficients (highest order first, at most ``n``) with leading zeros to
+    length ``n``: the same polynomial."""
     c = np.asarray(coef, dtype=np.float64)
-    return np.concatenate([np.zeros(n - len(c)), c]) if len(c) < n else c[-n:]
+    return np.concatenate([np.zeros(n - len(c)), c])
 
 
 def resolve_params(params: Any, fidelity: Fidelity) -> Any:
