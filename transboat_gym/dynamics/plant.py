@@ -283,8 +283,9 @@ def plant_step(
 
     h = dt / config.substeps
     thr = config.thrusters
-    if thr is not None and thr.calibration is not None:
-        # the calibrated target is within the limits, so the kernel's clip leaves it alone
+    if thr is not None:
+        # the force the thrusters tend to (clipped, then calibrated); within the limits, so the
+        # kernel's own clip leaves it alone
         f_cmd = thr.target(f_cmd)
     out = _fast_substeps(config, state, f_cmd, l, h, tau_ext) if fast else None
     if out is not None:
@@ -298,10 +299,8 @@ def plant_step(
         t_mid = state.time + (i + 0.5) * h
         if thr is None:
             f_apply = thrust = f_cmd
-        elif thr.calibration is not None:  # f_cmd is the target already
+        else:  # f_cmd is the target already: thr.step without its target
             thrust, f_apply = first_order_lag(thrust, f_cmd, h, thr.time_constant_s)
-        else:
-            thrust, f_apply = thr.step(thrust, f_cmd, h)
         tau, heel = tau_ext, np.zeros((n, 2))
         if state.waves is not None:
             tau, heel = oscillating_loads(state.waves, t_mid, q, l, hull, p)

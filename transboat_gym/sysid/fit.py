@@ -26,7 +26,15 @@ from scipy.optimize import least_squares
 from ..dynamics.drag import QuadraticDrag
 from ..dynamics.params import HYDRO_NAMES, PAPER_PARAMS, TransBoatParams
 from ..dynamics.thrusters import DEFAULT_THRUST_TIME_CONSTANT_S
-from .grid import LogGrid, channel_weights, grid_errors, layout, named_logs, run_scores
+from .grid import (
+    LogGrid,
+    channel_weights,
+    grid_errors,
+    layout,
+    named_logs,
+    pooled_scores,
+    run_scores,
+)
 from .logs import MIN_SAMPLES, validate_log
 from .models import DRAG_NAMES, ModelStructure, free_names, parameter_names, simulate, twin_of
 
@@ -389,12 +397,4 @@ def validate(
         errs.append(err)
         for name, r in _run_residuals([n for n, _ in named], err, batch).items():
             runs[f"{l:g}/{name}"] = r
-    e = np.concatenate(errs)
-    rms = np.sqrt(np.mean(e**2, axis=0))
-    return {
-        "runs": runs,
-        "rms_speed": float(np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))),
-        "rms_u": float(rms[0]),
-        "rms_v": float(rms[1]),
-        "rms_r": float(rms[2]),
-    }
+    return {"runs": runs, **pooled_scores(errs)}

@@ -126,24 +126,22 @@ def run_scores(err: np.ndarray, grid: LogGrid) -> dict[str, dict[str, float]]:
     out = {}
     for i, name in enumerate(grid.names):
         e = err[grid.bounds[i] : grid.bounds[i + 1]]
-        rms = np.sqrt(np.mean(e**2, axis=0))
-        out[name] = {
-            "rms_u": float(rms[0]),
-            "rms_v": float(rms[1]),
-            "rms_r": float(rms[2]),
-            "rms_speed": float(np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))),
-            "rows": len(e),
-        }
+        out[name] = {**_rms(e), "rows": len(e)}
     return out
 
 
 def pooled_scores(errs: Sequence[np.ndarray]) -> dict[str, float]:
     """``rms_speed, rms_u, rms_v, rms_r`` over all rows of all ``(rows, 3)`` errors."""
-    e = np.concatenate(list(errs))
+    r = _rms(np.concatenate(list(errs)))
+    return {k: r[k] for k in ("rms_speed", "rms_u", "rms_v", "rms_r")}
+
+
+def _rms(e: np.ndarray) -> dict[str, float]:
+    """RMS of the ``u, v, r`` errors ``e (rows, 3)`` and of the planar speed error."""
     rms = np.sqrt(np.mean(e**2, axis=0))
     return {
-        "rms_speed": float(np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))),
         "rms_u": float(rms[0]),
         "rms_v": float(rms[1]),
         "rms_r": float(rms[2]),
+        "rms_speed": float(np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))),
     }

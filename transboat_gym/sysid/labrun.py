@@ -1,10 +1,10 @@
 """The identification run on the lab's 150 OptiTrack takes (``shared/data/transboat-lab``).
 
 Shared by ``benchmarks/bench_sysid.py`` (the comparison with Table II and the held-out
-validation) and ``tools/identify_drag.py`` (the realistic plant's shipped drag). Everything is
+validation) and ``tools/identify_plant.py`` (the realistic plant's shipped boat). Everything is
 deterministic: the takes are read in sorted order, split by a fixed rule, fitted from fixed
-starts, and the shipped numbers rounded (:func:`drag_document`) so that a rerun writes the
-same bytes.
+starts (the bootstrap from a seeded generator), and the shipped numbers rounded
+(:func:`plant_document`) so that a rerun writes the same bytes.
 
 * Takes: every ``Data/USV/Extension_<cm>/<Motion>/<Direction>/PWM.../*.csv`` (read by
   :func:`transboat_gym.sysid.logs.read_log`: commands and expansion from the folder names,
@@ -26,7 +26,6 @@ from typing import Any
 
 import numpy as np
 
-from ..dynamics.drag import QuadraticDrag
 from ..dynamics.identified import IDENTIFIED_FORMAT, IdentifiedBoat, IdentifiedPlant
 from ..dynamics.params import HYDRO_NAMES, PAPER_PARAMS, TransBoatParams
 from ..dynamics.thrusters import DEFAULT_THRUST_TIME_CONSTANT_S, ThrustCalibration
@@ -40,7 +39,6 @@ __all__ = [
     "LabTake",
     "bootstrap_plant",
     "by_expansion",
-    "drag_document",
     "identify_plant",
     "identify_realistic_drag",
     "lab_takes",
@@ -230,50 +228,6 @@ def run(
 
 def _boat(fit: WholeFit) -> IdentifiedBoat:
     return IdentifiedBoat(fit.params, fit.drag, fit.calibration)
-
-
-def drag_document(
-    params: TransBoatParams,
-    report: Mapping[str, Any],
-    train: Sequence[LabTake],
-    held: Mapping[str, Any],
-    digits: int = 6,
-) -> dict[str, Any]:
-    """``dynamics/data/realistic_drag.json``'s content from :func:`identify_realistic_drag`,
-    numbers rounded to ``digits`` significant digits (byte-identical reruns)."""
-    drag: QuadraticDrag = report["drag"]
-
-    def r(x: float) -> float:
-        return float(f"{float(x):.{digits}g}")
-
-    counts: dict[float, int] = {}
-    for tk in train:
-        counts[tk.l] = counts.get(tk.l, 0) + 1
-    doc = {
-        "_comment": "Quadratic drag of the TransBoat, added to Table II (masses and linear terms "
-        "kept) with the 0.15 s thrust lag: the realistic plant's structure. Written by "
-        "tools/identify_drag.py (transboat_gym.sysid.labrun); see docs/design/sysid.md.",
-        "_source": "shared/data/transboat-lab/usv-logs.tar.xz: the training takes of "
-        "transboat_gym.sysid.labrun.split_takes, all motions",
-        "_force_map": "transboat_gym/dynamics/data/propulsion_table.json (command_to_force)",
-        "_method": f"Eq. (17) trajectory fit of the rich model at {RATE_HZ:g} Hz, X_uu = Y_vv "
-        "and N_rr free, initial velocities as logged; Eq. (18) quadratic in l",
-        "_per_expansion": {
-            f"{l:.1f}": {"X_uu": r(v["X_uu"]), "N_rr": r(v["N_rr"]), "n_takes": counts[l]}
-            for l, v in sorted(report["points"].items())
-        },
-        "_held_out_rms": {
-            "speed_m_s": r(held["rms_speed"]),
-            "r_rad_s": r(held["rms_r"]),
-            "n_takes": len(held["runs"]),
-        },
-        "X_uu": [r(c) for c in drag.X_uu],
-        "N_rr": [r(c) for c in drag.N_rr],
-        "l_min_m": params.l_min_m,
-        "l_max_m": params.l_max_m,
-    }
-    QuadraticDrag.from_dict(doc)  # the rounded polynomials must still be a drag
-    return doc
 
 
 # ---------------------------------------------------------------------------- the whole plant

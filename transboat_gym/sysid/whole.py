@@ -38,8 +38,16 @@ from scipy.optimize import least_squares
 
 from ..dynamics.drag import QuadraticDrag
 from ..dynamics.params import HYDRO_NAMES, PAPER_PARAMS, TransBoatParams
-from ..dynamics.thrusters import ThrustCalibration, ThrusterLimits
-from .grid import LogGrid, channel_weights, grid_errors, layout, named_logs, run_scores
+from ..dynamics.thrusters import ThrustCalibration, ThrusterDynamics, ThrusterLimits
+from .grid import (
+    LogGrid,
+    channel_weights,
+    grid_errors,
+    layout,
+    named_logs,
+    pooled_scores,
+    run_scores,
+)
 from .logs import validate_log
 from .models import simulate_lagged
 
@@ -115,12 +123,14 @@ def simulate_whole(
     p = values.shape[0]
     n_steps, n_logs = f.shape[:2]
     lim = ThrusterLimits.default() if limits is None else limits
-    cal = ThrustCalibration(gains=gains.reshape(p, 1, 4, 2), limits=lim)
+    thrusters = ThrusterDynamics(  # the realistic plant's command -> in-water target
+        limits=lim, calibration=ThrustCalibration(gains=gains.reshape(p, 1, 4, 2), limits=lim)
+    )
     hydro = {n: values[:, i].reshape(p, 1, 1) for i, n in enumerate(HYDRO_NAMES)}
     params = TransBoatParams(**hydro)
     quad = np.stack([values[:, 6], values[:, 6], values[:, 7]], axis=-1).reshape(p, 1, 3)
     # (n_steps, P, n_logs, 4) in-water commands
-    cmd = cal.apply(np.broadcast_to(lim.clip(f)[:, None], (n_steps, p, n_logs, 4)))
+    cmd = thrusters.target(np.broadcast_to(f[:, None], (n_steps, p, n_logs, 4)))
     thrust0 = np.zeros_like(cmd[0]) if switched_on else cmd[0]
     q = np.broadcast_to(q0, (p, n_logs, 6))
     return simulate_lagged(q, cmd, thrust0, l, dt, params, quad, thrust_time_constant_s)
@@ -385,15 +395,7 @@ def validate_whole(
                 t = np.concatenate([[0.0], (e.grid.idx[i] + e.grid.frac[i]) * e.grid.dt])
                 states[f"{e.l:g}/{name}"] = {"t": t, "u": sim[:, 0], "v": sim[:, 1],
                                              "r": sim[:, 2]}  # fmt: skip
-    err = np.concatenate(errs)
-    rms = np.sqrt(np.mean(err**2, axis=0))
-    out: dict[str, Any] = {
-        "runs": runs,
-        "rms_speed": float(np.sqrt(np.mean(err[:, 0] ** 2 + err[:, 1] ** 2))),
-        "rms_u": float(rms[0]),
-        "rms_v": float(rms[1]),
-        "rms_r": float(rms[2]),
-    }
+    out: dict[str, Any] = {"runs": runs, **pooled_scores(errs)}
     if return_states:
         out["states"] = states
     return out
